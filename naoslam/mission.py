@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -30,6 +31,8 @@ __all__ = [
     "plan_pass_between",
     "plan_approach",
     "clearance_ahead",
+    "KeepClear",
+    "keep_clear_shift",
 ]
 
 
@@ -179,3 +182,122 @@ def clearance_ahead(pose: Pose2D, points, *, half_width_m: float, body_front_m: 
     if not np.any(ahead):
         return math.inf
     return float(local[ahead, 0].min() - body_front_m)
+
+
+class KeepClear(NamedTuple):
+    """The outcome of :func:`keep_clear_shift`."""
+
+    #: Sideways shift of the walk's end point [m], along the walk's left normal.
+    shift_m: float
+    #: The smallest clearance left beyond the required one on the shifted walk [m]: >= 0 when the
+    #: walk keeps clear, negative when no shift within the limit does (the shift is then the best one).
+    margin_m: float
+
+
+def keep_clear_shift(pose: Pose2D, walk: Pose2D, points, *, half_width_m: float, body_front_m: float,
+                     body_back_m: float, clearance_m: float, max_shift_m: float,
+                     horizon_m: float = 0.0, samples: int = 10) -> KeepClear:
+    """The smallest sideways shift of a walk that keeps the body `clearance_m` from everything beside it.
+
+    The issue's safety rule (stop when an object is within the safety
+    distance *ahead*, :func:`clearance_ahead`) does not see an object the
+    robot is drifting toward sideways while it walks past it: an open-loop
+    NAO veering into a landmark of the gate it passes. This is the other
+    half of the safety layer, the same for every controller.
+
+    The model: the body is the rectangle ``[-body_back_m, body_front_m] x
+    [-half_width_m, half_width_m]`` of the robot frame; during the walk it
+    keeps its heading (a NAO side-steps; the walk's turn is left out) and its
+    centre moves in a straight line to the walk's end (ex, ey), and on along
+    that line by `horizon_m`, so that a robot heading diagonally toward an
+    object turns away a segment before the object is beside it, not when no
+    shift can help any more. At instants t = 1/samples, 2/samples, ... every
+    point must be at least `clearance_m` from the rectangle (Euclidean:
+    beside it, from its side; ahead of or behind it and to the side, from its
+    corner). A shift δ of the end point along the robot's y axis moves the
+    body at instant t by tδ sideways and leaves the longitudinal offsets
+    unchanged, so a point at (qx, qy) forbids at instant t the open interval
+    ``((b - w)/t, (b + w)/t)`` of δ, with b = qy - t ey its lateral offset
+    from the unshifted body and w = `half_width_m` + sqrt(`clearance_m`² - e²),
+    e its longitudinal distance beyond the rectangle's front or back edge
+    (0 alongside; e >= `clearance_m` forbids nothing). Points the unshifted
+    body would walk into (|b| <= `half_width_m`) are left to the stop rule
+    (:func:`clearance_ahead`, which shortens the walk before them): they are
+    ahead, not beside, like the landmark an approach walks up to.
+
+    The answer is the end nearer 0 of the union of forbidden intervals that
+    holds 0 (0 when none does), if within ``±max_shift_m``; else the shift of
+    that range, on a grid, that leaves the largest clearance.
+
+    Parameters
+    ----------
+    pose : Pose2D
+        Robot pose in the points' frame (the map frame, EKF estimate).
+    walk : Pose2D
+        The walk command, in the robot frame [m, m, rad].
+    points : (n, 2) array-like
+        Obstacle surface points in the map frame [m].
+    half_width_m, body_front_m, body_back_m : float
+        The body's rectangle about the robot frame [m].
+    clearance_m : float
+        Required free distance around the body [m] (the safety distance).
+    max_shift_m : float
+        Largest shift allowed [m].
+    horizon_m : float
+        How far past the walk's end its line is checked too [m].
+    samples : int
+        Instants along the walk at which the body is checked (and more at the
+        same spacing over the horizon).
+
+    Returns
+    -------
+    KeepClear
+        ``(shift_m, margin_m)``: add `shift_m` to the walk's y. A walk in place
+        (no translation) is never shifted.
+    """
+    if samples < 1:
+        raise ValueError(f"samples must be >= 1, got {samples!r}")
+    for name, v in (("horizon_m", horizon_m), ("max_shift_m", max_shift_m), ("clearance_m", clearance_m)):
+        if not (math.isfinite(v) and v >= 0):
+            raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    length = math.hypot(walk.x, walk.y)
+    if pts.size == 0 or length < 1e-6:
+        return KeepClear(0.0, math.inf)
+    local = pose.inverse().transform_points(pts)
+    t = np.arange(1, samples + 1 + math.ceil(samples * horizon_m / length)) / samples
+    a = local[:, 0:1] - t[None, :] * walk.x   # longitudinal offset from the body's centre
+    b = local[:, 1:2] - t[None, :] * walk.y   # lateral offset from the unshifted body's centre
+    e = np.maximum(0.0, np.maximum(a - body_front_m, -body_back_m - a))
+    pair = (e < clearance_m) & (np.abs(b) > half_width_m)
+    if not np.any(pair):
+        return KeepClear(0.0, math.inf)
+    b, e = b[pair], e[pair]
+    tt = np.broadcast_to(t[None, :], pair.shape)[pair]
+    w = half_width_m + np.sqrt(clearance_m**2 - e**2)
+
+    def margin(shift: np.ndarray) -> np.ndarray:
+        side = np.maximum(np.abs(b[None, :] - tt[None, :] * shift[:, None]) - half_width_m, 0.0)
+        return np.hypot(e[None, :], side).min(axis=1) - clearance_m
+
+    lo, hi = (b - w) / tt, (b + w) / tt
+    inside = (lo < 0.0) & (hi > 0.0)
+    if not np.any(inside):
+        return KeepClear(0.0, float(margin(np.zeros(1))[0]))
+    # Grow the union of the open forbidden intervals holding 0 (touching ends stay allowed).
+    left, right = float(lo[inside].min()), float(hi[inside].max())
+    while True:
+        inside = (lo < right) & (hi > left)
+        new_left, new_right = min(left, float(lo[inside].min())), max(right, float(hi[inside].max()))
+        if (new_left, new_right) == (left, right):
+            break
+        left, right = new_left, new_right
+    ends = [x for x in (left, right) if abs(x) <= max_shift_m]
+    if ends:
+        best = min(ends, key=abs)
+        return KeepClear(float(best), float(max(margin(np.array([best]))[0], 0.0)))
+    grid = np.linspace(-max_shift_m, max_shift_m, 201)
+    m = margin(grid)
+    # The largest margin; among equals, the smallest shift.
+    i = int(np.lexsort((np.abs(grid), -m))[0])
+    return KeepClear(float(grid[i]), float(m[i]))

@@ -185,6 +185,7 @@ def summarize(result: NavigationResult, cfg: RunConfig, world: World, world_T_ma
         "segments": int(result.segments),
         "looks": int(result.looks),
         "laser_queries": int(result.laser_queries),
+        "keep_clear_shifts": int(result.keep_clear_shifts),
         "robot_time_s": result.robot_time_s,
         "wall_time_s": result.wall_time_s,
         "landmarks_mapped": len(result.landmarks),

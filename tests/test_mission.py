@@ -5,7 +5,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from naoslam.mission import MissionError, ReferencePath, clearance_ahead, plan_approach, plan_pass_between
+from naoslam.mission import (MissionError, ReferencePath, clearance_ahead, keep_clear_shift, plan_approach,
+                             plan_pass_between)
 from naoslam.robot import Pose2D
 
 
@@ -60,3 +61,119 @@ def test_clearance_ahead_corridor():
     turned = Pose2D(0, 0, math.pi / 4)
     assert clearance_ahead(turned, pts, half_width_m=0.2, body_front_m=0.1, look_ahead_m=2.0) == pytest.approx(
         math.hypot(0.5, 0.5) - 0.1)
+
+
+BODY = dict(half_width_m=0.16, body_front_m=0.11, body_back_m=0.07, clearance_m=0.3)
+
+
+def _body_clearance(walk: Pose2D, shift: float, points, *, horizon_m=0.0, samples=10) -> float:
+    """Brute force: the least distance from the body rectangle, at each checked instant of the shifted
+    walk, to any point (robot frame at the walk's start)."""
+    ex, ey = walk.x, walk.y + shift
+    n = samples + math.ceil(samples * horizon_m / math.hypot(walk.x, walk.y))
+    best = math.inf
+    for k in range(1, n + 1):
+        t = k / samples
+        for qx, qy in points:
+            a, b = qx - t * ex, qy - t * ey
+            dx = max(0.0, a - BODY["body_front_m"], -BODY["body_back_m"] - a)
+            dy = max(0.0, abs(b) - BODY["half_width_m"])
+            best = min(best, math.hypot(dx, dy))
+    return best
+
+
+def test_keep_clear_no_shift_without_anything_beside():
+    walk = Pose2D(0.2, 0.0, 0.0)
+    assert keep_clear_shift(Pose2D(0, 0, 0), walk, np.zeros((0, 2)), max_shift_m=0.15, **BODY) == (0.0, math.inf)
+    far = [[0.1, 0.8], [0.1, -0.8], [3.0, 0.5]]
+    assert keep_clear_shift(Pose2D(0, 0, 0), walk, far, max_shift_m=0.15, **BODY).shift_m == 0.0
+    # A turn in place is never shifted, whatever is near.
+    assert keep_clear_shift(Pose2D(0, 0, 0), Pose2D(0, 0, 0.5), [[0.0, 0.2]], max_shift_m=0.15, **BODY).shift_m == 0.0
+
+
+def test_keep_clear_shift_from_a_corner_ahead_matches_the_geometry():
+    # A point ahead and to the right of the body's front corner: the body would pass it 0.24 m off.
+    walk, q = Pose2D(0.2, 0.0, 0.0), (0.35, -0.40)
+    kc = keep_clear_shift(Pose2D(0, 0, 0), walk, [q], max_shift_m=0.15, **BODY)
+    # Each instant t needs the side at sqrt(c² - e²) from the point, e the point's distance ahead of the front.
+    need = []
+    for k in range(1, 11):
+        t = k / 10
+        e = q[0] - t * walk.x - BODY["body_front_m"]
+        need.append((BODY["half_width_m"] + math.sqrt(BODY["clearance_m"] ** 2 - e ** 2) + q[1]) / t)
+    assert kc.shift_m == pytest.approx(max(need), abs=1e-12)
+    assert kc.shift_m > 0  # away from the point, to the left
+    assert kc.margin_m == pytest.approx(0.0, abs=1e-12)
+    assert _body_clearance(walk, kc.shift_m, [q]) == pytest.approx(0.3, abs=1e-9)
+
+
+def test_keep_clear_rotates_with_the_pose():
+    pose = Pose2D(1.0, 2.0, 0.7)
+    q_local = np.array([[0.35, -0.40]])
+    q_map = pose.transform_points(q_local)
+    walk = Pose2D(0.2, 0.0, 0.0)
+    a = keep_clear_shift(Pose2D(0, 0, 0), walk, q_local, max_shift_m=0.15, **BODY)
+    b = keep_clear_shift(pose, walk, q_map, max_shift_m=0.15, **BODY)
+    assert b.shift_m == pytest.approx(a.shift_m, abs=1e-12)
+
+
+def test_keep_clear_horizon_acts_a_segment_early():
+    # Beside the body only after the walk's end: nothing now, a shift with a one-segment horizon.
+    q = [[0.55, -0.40]]
+    walk = Pose2D(0.2, 0.0, 0.0)
+    assert keep_clear_shift(Pose2D(0, 0, 0), walk, q, max_shift_m=0.15, **BODY).shift_m == 0.0
+    kc = keep_clear_shift(Pose2D(0, 0, 0), walk, q, max_shift_m=0.15, horizon_m=0.2, **BODY)
+    assert kc.shift_m > 0 and kc.margin_m >= 0
+    assert _body_clearance(walk, kc.shift_m, q, horizon_m=0.2) >= 0.3 - 1e-9
+
+
+def test_keep_clear_leaves_what_is_ahead_to_the_stop_rule():
+    # The landmark an approach walks up to, straight ahead (its outline within the body's width).
+    ang = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+    target = np.column_stack((0.6 + 0.05 * np.cos(ang), 0.05 * np.sin(ang)))
+    kc = keep_clear_shift(Pose2D(0, 0, 0), Pose2D(0.2, 0.0, 0.0), target, max_shift_m=0.15, horizon_m=0.2, **BODY)
+    assert kc.shift_m == 0.0
+
+
+def test_keep_clear_gate_too_narrow_gives_the_best_shift_and_says_so():
+    # Two points 0.4 m either side: 0.24 m of clearance is all there is; centred is best.
+    pts = [[0.1, 0.40], [0.1, -0.40]]
+    kc = keep_clear_shift(Pose2D(0, 0, 0), Pose2D(0.2, 0.0, 0.0), pts, max_shift_m=0.15, **BODY)
+    assert kc.margin_m < 0
+    assert abs(kc.shift_m) < 0.002
+    assert kc.margin_m == pytest.approx(_body_clearance(Pose2D(0.2, 0, 0), kc.shift_m, pts) - 0.3, abs=1e-9)
+    # Wide enough (0.46 m needed each side): no shift, margin left.
+    wide = [[0.1, 0.5], [0.1, -0.5]]
+    kc = keep_clear_shift(Pose2D(0, 0, 0), Pose2D(0.2, 0.0, 0.0), wide, max_shift_m=0.15, **BODY)
+    assert kc.shift_m == 0.0 and kc.margin_m == pytest.approx(0.04, abs=1e-9)
+
+
+def test_keep_clear_rejects_bad_parameters():
+    with pytest.raises(ValueError, match="samples"):
+        keep_clear_shift(Pose2D(0, 0, 0), Pose2D(0.2, 0, 0), [[0, 1]], max_shift_m=0.1, samples=0, **BODY)
+    with pytest.raises(ValueError, match="horizon_m"):
+        keep_clear_shift(Pose2D(0, 0, 0), Pose2D(0.2, 0, 0), [[0, 1]], max_shift_m=0.1, horizon_m=math.nan, **BODY)
+
+
+_side = st.floats(0.17, 0.9) | st.floats(-0.9, -0.17)
+
+
+@given(st.lists(st.tuples(st.floats(-0.3, 0.8), _side), min_size=1, max_size=6),
+       st.floats(0.02, 0.25), st.floats(0.0, 0.3))
+def test_keep_clear_shift_is_the_least_that_keeps_clear(points, length, horizon):
+    walk = Pose2D(length, 0.0, 0.0)
+    kc = keep_clear_shift(Pose2D(0, 0, 0), walk, points, max_shift_m=0.15, horizon_m=horizon, **BODY)
+    assert abs(kc.shift_m) <= 0.15 + 1e-12
+    got = _body_clearance(walk, kc.shift_m, points, horizon_m=horizon)
+    if kc.margin_m >= 0:
+        assert got >= 0.3 - 1e-9
+        if kc.shift_m != 0.0:
+            # Any less shift toward zero would not keep clear.
+            less = kc.shift_m - math.copysign(1e-6, kc.shift_m)
+            assert _body_clearance(walk, less, points, horizon_m=horizon) < 0.3
+    else:
+        assert got == pytest.approx(0.3 + kc.margin_m, abs=1e-9)
+    mirrored = keep_clear_shift(Pose2D(0, 0, 0), walk, [(x, -y) for x, y in points], max_shift_m=0.15,
+                                horizon_m=horizon, **BODY)
+    if kc.margin_m >= 0:
+        assert mirrored.shift_m == pytest.approx(-kc.shift_m, abs=1e-12)

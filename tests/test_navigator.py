@@ -11,23 +11,27 @@ from naoslam.robot import Pose2D
 from naoslam.testing import KinematicRobot
 
 R = np.diag([0.01**2, 0.01**2])
+# A gate the 0.32 m-wide body can pass keeping the 0.3 m safety distance from both landmarks (1.2 m apart).
+GATE = ((0.8, 0.6, 0.05), (1.6, -0.6, 0.05))
 
 
 class TruthObserver:
-    """Sees every landmark disc within 3 m and ±30° of the robot's heading, with range-bearing noise."""
+    """Sees every landmark disc within 3 m and ±30° of the head's direction (the camera), with
+    range-bearing noise, and the obstacles' near sides within ±120° of it (the laser)."""
 
     def __init__(self, robot, landmarks, obstacles=(), seed=0, obstacle_range=3.0):
         self.robot, self.landmarks, self.obstacles = robot, landmarks, obstacles
         self.rng = np.random.default_rng(seed)
         self.obstacle_range = obstacle_range
 
-    def _visible(self, discs, max_range=3.0):
+    def _visible(self, discs, max_range=3.0, half_fov=math.radians(30)):
         pose = self.robot.ground_truth()
+        head = self.robot.getHeadAngles()[0] if hasattr(self.robot, "getHeadAngles") else 0.0
         out = []
         for x, y, r in discs:
             d = pose.inverse().transform_points([[x, y]])[0]
             rng, brg = math.hypot(*d), math.atan2(d[1], d[0])
-            if rng < max_range and abs(brg) < math.radians(30):
+            if rng < max_range and abs(brg - head) < half_fov:
                 out.append((rng, brg, r))
         return out
 
@@ -37,7 +41,7 @@ class TruthObserver:
             LandmarkReading(rng + self.rng.normal(0, 0.01), brg + self.rng.normal(0, 0.01), R, r)
             for rng, brg, r in seen
         )
-        pts = np.array([[(rng - r) * math.cos(b), (rng - r) * math.sin(b)] for rng, b, r in self._visible(self.obstacles, self.obstacle_range)])
+        pts = np.array([[(rng - r) * math.cos(b), (rng - r) * math.sin(b)] for rng, b, r in self._visible(self.obstacles, self.obstacle_range, math.radians(120))])
         return Look(readings, pts.reshape(-1, 2), laser_queried=bool(seen), detections=len(seen),
                            recognised=len(seen))
 
@@ -60,7 +64,7 @@ def test_segment_command_reaches_target():
     assert (end.x, end.y, end.theta) == pytest.approx((0.7, 0.0, 0.0), abs=1e-12)
 
 
-def _run(robot_cls, controller, landmarks=((0.8, 0.45, 0.05), (1.6, -0.45, 0.05))):
+def _run(robot_cls, controller, landmarks=GATE):
     robot = robot_cls(discs=landmarks)
     nav = Navigator(robot, TruthObserver(robot, landmarks), controller, NavigatorParams(),
                     truth=robot.ground_truth)
@@ -82,7 +86,7 @@ def test_pass_between_reaches_goal_and_maps_both():
     robot, res = _run(KinematicRobot, PStub())
     assert res.reached_goal and res.stop_reason == "goal"
     assert len(res.landmarks) == 2
-    truth = np.array([[0.8, 0.45], [1.6, -0.45]])
+    truth = np.array([xy[:2] for xy in GATE])
     for mean, _ in res.landmarks.values():
         assert np.min(np.hypot(*(truth - mean).T)) < 0.03
     assert res.segments == math.ceil(1.6 / 0.2)
@@ -141,7 +145,7 @@ def test_approach_stops_at_safety_distance():
 
 
 def test_obstacle_ahead_stops_the_run():
-    lm = ((0.8, 0.45, 0.05), (1.6, -0.45, 0.05))
+    lm = GATE
     obstacle = ((0.9, 0.0, 0.05),)
     robot = KinematicRobot(discs=lm + obstacle)
     res = Navigator(robot, TruthObserver(robot, lm, obstacle), PStub()).run()
@@ -165,14 +169,15 @@ class Exploding(KinematicRobot):
 
 
 def test_fault_stops_robot_first_and_keeps_records():
-    lm = ((0.8, 0.45, 0.05), (1.6, -0.45, 0.05))
+    lm = GATE
     robot = Exploding(discs=lm)
     seen = []
     nav = Navigator(robot, TruthObserver(robot, lm), PStub(), on_cycle=seen.append)
     with pytest.raises(ConnectionError):
         nav.run()
     assert robot.stops == 1
-    assert len(seen) == 3  # the first look and two completed cycles were handed to the log
+    # The first look, the head's look to the left landmark and two completed cycles were handed to the log.
+    assert [r.kind for r in seen] == ["look", "look-around", "segment", "segment"]
 
 
 def test_slam_tracker_sees_the_slip_odometry_does_not():
@@ -194,7 +199,7 @@ def test_slam_tracker_sees_the_slip_odometry_does_not():
 
 
 def test_continuous_mode_observes_while_walking():
-    lm = ((0.8, 0.45, 0.05), (1.6, -0.45, 0.05))
+    lm = GATE
     robot = KinematicRobot(discs=lm)
     nav = Navigator(robot, TruthObserver(robot, lm), PStub(), NavigatorParams(continuous=True),
                     truth=robot.ground_truth)
@@ -214,7 +219,7 @@ def test_continuous_mode_observes_while_walking():
 
 
 def test_continuous_mode_stops_mid_walk_for_an_obstacle():
-    lm = ((0.8, 0.45, 0.05), (1.6, -0.45, 0.05))
+    lm = GATE
     obstacle = ((0.9, 0.0, 0.05),)
     robot = KinematicRobot(discs=lm + obstacle)
     params = NavigatorParams(continuous=True, steps_per_segment=40)  # one long walk: the stop must come mid-walk
@@ -239,3 +244,45 @@ def test_continuous_mode_needs_a_non_blocking_robot():
     robot = Blocking(KinematicRobot())
     with pytest.raises(ValueError, match="NonBlockingRobot"):
         Navigator(robot, TruthObserver(robot._r, []), PStub(), NavigatorParams(continuous=True)).run()
+
+
+class Veering(KinematicRobot):
+    """Turns right by 0.03 rad a segment unseen by its odometry: open loop, it walks into the gate's side."""
+
+    def walkTo(self, x, y, theta):
+        out = super().walkTo(x, y, theta)
+        if math.hypot(x, y) > 0:
+            self._true = self._true.compose(Pose2D(0.0, 0.0, -0.03))
+        return out
+
+
+def _body_clearance(records, discs, p=NavigatorParams()):
+    """Least distance from the body rectangle to any disc, along straight lines between the logged true poses."""
+    poses = [r.true_pose for r in records]
+    best = math.inf
+    for a, b in zip(poses, poses[1:]):
+        for t in np.linspace(0.0, 1.0, 21):
+            pose = Pose2D(a.x + t * (b.x - a.x), a.y + t * (b.y - a.y), b.theta)
+            for x, y, r in discs:
+                qx, qy = pose.inverse().transform_points([[x, y]])[0]
+                dx = max(0.0, qx - p.body_front_m, -p.body_back_m - qx)
+                dy = max(0.0, abs(qy) - p.half_width_m)
+                best = min(best, math.hypot(dx, dy) - r)
+    return best
+
+
+@pytest.mark.parametrize("keep_clear", [True, False])
+def test_open_loop_keeps_the_safety_distance_beside_the_body(keep_clear):
+    robot = Veering(discs=GATE)
+    params = NavigatorParams(keep_clear=keep_clear)
+    res = Navigator(robot, TruthObserver(robot, GATE), None, params, truth=robot.ground_truth).run()
+    assert res.reached_goal
+    clearance = _body_clearance(res.records, GATE)
+    if keep_clear:
+        assert res.keep_clear_shifts > 0
+        assert any(r.keep_clear_m > 0 for r in res.records)  # shifted left, away from the right landmark
+        assert clearance >= 0.3 - 0.01  # within the EKF's few millimetres
+    else:
+        # The issue's rule alone (stop when something is *ahead*) lets the veer bring the body this close.
+        assert res.keep_clear_shifts == 0
+        assert clearance < 0.25
