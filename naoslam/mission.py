@@ -206,28 +206,29 @@ def keep_clear_shift(pose: Pose2D, walk: Pose2D, points, *, half_width_m: float,
     half of the safety layer, the same for every controller.
 
     The model: the body is the rectangle ``[-body_back_m, body_front_m] x
-    [-half_width_m, half_width_m]`` of the robot frame; during the walk it
-    keeps its heading (a NAO side-steps; the walk's turn is left out) and its
-    centre moves in a straight line to the walk's end (ex, ey), and on along
-    that line by `horizon_m`, so that a robot heading diagonally toward an
-    object turns away a segment before the object is beside it, not when no
-    shift can help any more. At instants t = 1/samples, 2/samples, ... every
-    point must be at least `clearance_m` from the rectangle (Euclidean:
+    [-half_width_m, half_width_m]`` of the robot frame. During the walk its
+    centre moves in a straight line to the walk's end (x, y) while its heading
+    turns uniformly to the walk's θ (a NAO's ``moveTo``); after it, the line
+    goes on along the final heading by `horizon_m` (where the next segment,
+    facing along the path, goes), so that a robot heading toward an object
+    beside its way turns away a segment before the object is beside it, not
+    when no shift can help any more. At instants t = 1/samples, 2/samples, ...
+    every point must be at least `clearance_m` from the rectangle (Euclidean:
     beside it, from its side; ahead of or behind it and to the side, from its
-    corner). A shift δ of the end point along the robot's y axis moves the
-    body at instant t by tδ sideways and leaves the longitudinal offsets
-    unchanged, so a point at (qx, qy) forbids at instant t the open interval
-    ``((b - w)/t, (b + w)/t)`` of δ, with b = qy - t ey its lateral offset
-    from the unshifted body and w = `half_width_m` + sqrt(`clearance_m`² - e²),
-    e its longitudinal distance beyond the rectangle's front or back edge
-    (0 alongside; e >= `clearance_m` forbids nothing). Points the unshifted
-    body would walk into (|b| <= `half_width_m`) are left to the stop rule
-    (:func:`clearance_ahead`, which shortens the walk before them): they are
-    ahead, not beside, like the landmark an approach walks up to.
+    corner). Points the unshifted body would walk into (within its half-width
+    sideways) are left to the stop rule (:func:`clearance_ahead`, which
+    shortens the walk before them): they are ahead, not beside, like the
+    landmark an approach walks up to.
 
-    The answer is the end nearer 0 of the union of forbidden intervals that
-    holds 0 (0 when none does), if within ``±max_shift_m``; else the shift of
-    that range, on a grid, that leaves the largest clearance.
+    The shift δ moves the walk's end along the robot's y axis; the body at
+    instant t moves by min(t, 1)·δ. The answer is δ = 0 when that keeps clear,
+    else the feasible δ of least magnitude within ``±max_shift_m`` (found on a
+    grid of 201 shifts and refined by bisection to 1e-7 m), else the grid's
+    shift that leaves the largest clearance. (For a straight walk the
+    feasible set is exact: each point and instant forbids the open interval
+    ``((b - w)/t, (b + w)/t)``, b the point's lateral offset from the unshifted
+    body, w = `half_width_m` + sqrt(`clearance_m`² - e²), e its distance beyond
+    the rectangle's front or back edge; the tests check the grid against it.)
 
     Parameters
     ----------
@@ -244,7 +245,7 @@ def keep_clear_shift(pose: Pose2D, walk: Pose2D, points, *, half_width_m: float,
     max_shift_m : float
         Largest shift allowed [m].
     horizon_m : float
-        How far past the walk's end its line is checked too [m].
+        How far past the walk's end, along its final heading, the body is checked too [m].
     samples : int
         Instants along the walk at which the body is checked (and more at the
         same spacing over the horizon).
@@ -266,38 +267,50 @@ def keep_clear_shift(pose: Pose2D, walk: Pose2D, points, *, half_width_m: float,
         return KeepClear(0.0, math.inf)
     local = pose.inverse().transform_points(pts)
     t = np.arange(1, samples + 1 + math.ceil(samples * horizon_m / length)) / samples
-    a = local[:, 0:1] - t[None, :] * walk.x   # longitudinal offset from the body's centre
-    b = local[:, 1:2] - t[None, :] * walk.y   # lateral offset from the unshifted body's centre
-    e = np.maximum(0.0, np.maximum(a - body_front_m, -body_back_m - a))
-    pair = (e < clearance_m) & (np.abs(b) > half_width_m)
+    s = np.minimum(t, 1.0)                      # share of the walk done: of its translation, turn and shift
+    heading = s * walk.theta
+    on = np.maximum(t - 1.0, 0.0) * length      # distance walked on past the end, along the final heading
+    cx = s * walk.x + on * math.cos(walk.theta)
+    cy = s * walk.y + on * math.sin(walk.theta)
+    c, sn = np.cos(heading), np.sin(heading)
+    rx, ry = local[:, 0:1] - cx[None, :], local[:, 1:2] - cy[None, :]
+    a0, b0 = c * rx + sn * ry, -sn * rx + c * ry   # the points in the unshifted body's frame at each instant
+
+    def dist(a, b):
+        return np.hypot(np.maximum(0.0, np.maximum(a - body_front_m, -body_back_m - a)),
+                        np.maximum(0.0, np.abs(b) - half_width_m))
+
+    # A shift moves the body by at most max_shift_m: pairs farther than that beyond the clearance never matter.
+    pair = (np.abs(b0) > half_width_m) & (dist(a0, b0) < clearance_m + max_shift_m)
     if not np.any(pair):
         return KeepClear(0.0, math.inf)
-    b, e = b[pair], e[pair]
-    tt = np.broadcast_to(t[None, :], pair.shape)[pair]
-    w = half_width_m + np.sqrt(clearance_m**2 - e**2)
+    a0, b0 = a0[pair], b0[pair]
+    sa = np.broadcast_to(s * sn, pair.shape)[pair]   # d(a)/d(shift) = -s sin(heading)
+    sb = np.broadcast_to(s * c, pair.shape)[pair]    # d(b)/d(shift) = -s cos(heading)
 
     def margin(shift: np.ndarray) -> np.ndarray:
-        side = np.maximum(np.abs(b[None, :] - tt[None, :] * shift[:, None]) - half_width_m, 0.0)
-        return np.hypot(e[None, :], side).min(axis=1) - clearance_m
+        shift = np.asarray(shift, dtype=float).reshape(-1, 1)
+        return dist(a0[None, :] - sa[None, :] * shift, b0[None, :] - sb[None, :] * shift).min(axis=1) - clearance_m
 
-    lo, hi = (b - w) / tt, (b + w) / tt
-    inside = (lo < 0.0) & (hi > 0.0)
-    if not np.any(inside):
-        return KeepClear(0.0, float(margin(np.zeros(1))[0]))
-    # Grow the union of the open forbidden intervals holding 0 (touching ends stay allowed).
-    left, right = float(lo[inside].min()), float(hi[inside].max())
-    while True:
-        inside = (lo < right) & (hi > left)
-        new_left, new_right = min(left, float(lo[inside].min())), max(right, float(hi[inside].max()))
-        if (new_left, new_right) == (left, right):
-            break
-        left, right = new_left, new_right
-    ends = [x for x in (left, right) if abs(x) <= max_shift_m]
-    if ends:
-        best = min(ends, key=abs)
-        return KeepClear(float(best), float(max(margin(np.array([best]))[0], 0.0)))
+    m0 = float(margin(0.0)[0])
+    if m0 >= 0.0:
+        return KeepClear(0.0, m0)
     grid = np.linspace(-max_shift_m, max_shift_m, 201)
-    m = margin(grid)
-    # The largest margin; among equals, the smallest shift.
-    i = int(np.lexsort((np.abs(grid), -m))[0])
-    return KeepClear(float(grid[i]), float(m[i]))
+    m = np.concatenate([margin(chunk) for chunk in np.array_split(grid, max(1, len(a0) // 2000 + 1))])
+    ok = np.flatnonzero(m >= 0.0)
+    if len(ok) == 0:
+        # The largest margin; among equals, the smallest shift.
+        i = int(np.lexsort((np.abs(grid), -m))[0])
+        return KeepClear(float(grid[i]), float(m[i]))
+    j = int(ok[np.argmin(np.abs(grid[ok]))])
+    good = float(grid[j])
+    bad = 0.0 if abs(good) <= (grid[1] - grid[0]) else float(grid[j - 1] if good > 0 else grid[j + 1])
+    if margin(bad)[0] >= 0.0:  # pragma: no cover - the grid's neighbour toward 0 is infeasible by construction
+        good = bad
+    while abs(good - bad) > 1e-7:
+        mid = 0.5 * (good + bad)
+        if margin(mid)[0] >= 0.0:
+            good = mid
+        else:
+            bad = mid
+    return KeepClear(good, float(max(margin(good)[0], 0.0)))

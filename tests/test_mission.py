@@ -67,15 +67,19 @@ BODY = dict(half_width_m=0.16, body_front_m=0.11, body_back_m=0.07, clearance_m=
 
 
 def _body_clearance(walk: Pose2D, shift: float, points, *, horizon_m=0.0, samples=10) -> float:
-    """Brute force: the least distance from the body rectangle, at each checked instant of the shifted
-    walk, to any point (robot frame at the walk's start)."""
-    ex, ey = walk.x, walk.y + shift
-    n = samples + math.ceil(samples * horizon_m / math.hypot(walk.x, walk.y))
+    """Brute force, one point and instant at a time: the least distance from the body rectangle to any
+    point (robot frame at the walk's start) over the checked instants of the shifted walk, its heading
+    turning uniformly to the walk's, then on along that heading over the horizon."""
+    length = math.hypot(walk.x, walk.y)
+    n = samples + math.ceil(samples * horizon_m / length)
     best = math.inf
     for k in range(1, n + 1):
         t = k / samples
-        for qx, qy in points:
-            a, b = qx - t * ex, qy - t * ey
+        done = min(t, 1.0)
+        on = max(t - 1.0, 0.0) * length
+        body = Pose2D(done * walk.x + on * math.cos(walk.theta),
+                      done * (walk.y + shift) + on * math.sin(walk.theta), done * walk.theta)
+        for a, b in body.inverse().transform_points(np.asarray(points, dtype=float).reshape(-1, 2)):
             dx = max(0.0, a - BODY["body_front_m"], -BODY["body_back_m"] - a)
             dy = max(0.0, abs(b) - BODY["half_width_m"])
             best = min(best, math.hypot(dx, dy))
@@ -101,10 +105,10 @@ def test_keep_clear_shift_from_a_corner_ahead_matches_the_geometry():
         t = k / 10
         e = q[0] - t * walk.x - BODY["body_front_m"]
         need.append((BODY["half_width_m"] + math.sqrt(BODY["clearance_m"] ** 2 - e ** 2) + q[1]) / t)
-    assert kc.shift_m == pytest.approx(max(need), abs=1e-12)
+    assert kc.shift_m == pytest.approx(max(need), abs=1e-6)
     assert kc.shift_m > 0  # away from the point, to the left
-    assert kc.margin_m == pytest.approx(0.0, abs=1e-12)
-    assert _body_clearance(walk, kc.shift_m, [q]) == pytest.approx(0.3, abs=1e-9)
+    assert kc.margin_m == pytest.approx(0.0, abs=1e-6)
+    assert _body_clearance(walk, kc.shift_m, [q]) == pytest.approx(0.3, abs=1e-6)
 
 
 def test_keep_clear_rotates_with_the_pose():
@@ -114,7 +118,7 @@ def test_keep_clear_rotates_with_the_pose():
     walk = Pose2D(0.2, 0.0, 0.0)
     a = keep_clear_shift(Pose2D(0, 0, 0), walk, q_local, max_shift_m=0.15, **BODY)
     b = keep_clear_shift(pose, walk, q_map, max_shift_m=0.15, **BODY)
-    assert b.shift_m == pytest.approx(a.shift_m, abs=1e-12)
+    assert b.shift_m == pytest.approx(a.shift_m, abs=1e-9)
 
 
 def test_keep_clear_horizon_acts_a_segment_early():
@@ -177,3 +181,21 @@ def test_keep_clear_shift_is_the_least_that_keeps_clear(points, length, horizon)
                                 horizon_m=horizon, **BODY)
     if kc.margin_m >= 0:
         assert mirrored.shift_m == pytest.approx(-kc.shift_m, abs=1e-12)
+
+
+def test_keep_clear_follows_the_walks_turn():
+    # §4.2's first segment turns 24° toward the landmark it approaches: in the turning body's frame the
+    # landmark stays ahead, so nothing is shifted (a model without the turn saw it beside and pushed away).
+    ang = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+    target = np.column_stack((0.83 + 0.06 * np.cos(ang), -0.37 + 0.06 * np.sin(ang)))
+    walk = Pose2D(0.183, -0.053, -0.421)
+    kc = keep_clear_shift(Pose2D(0, 0, 0), walk, target, max_shift_m=0.15, horizon_m=0.2, **BODY)
+    assert kc.shift_m == 0.0
+    # Turning past a point beside the way: the shift keeps it clear in the turning body's frame.
+    side = [[0.3, -0.42]]
+    turn = Pose2D(0.2, 0.0, -0.2)
+    kc = keep_clear_shift(Pose2D(0, 0, 0), turn, side, max_shift_m=0.15, horizon_m=0.2, **BODY)
+    straight = keep_clear_shift(Pose2D(0, 0, 0), Pose2D(0.2, 0.0, 0.0), side, max_shift_m=0.15, horizon_m=0.2, **BODY)
+    assert kc.margin_m >= 0 and kc.shift_m > straight.shift_m > 0  # turning toward it needs more
+    assert _body_clearance(turn, kc.shift_m, side, horizon_m=0.2) >= 0.3 - 1e-9
+    assert _body_clearance(turn, kc.shift_m - 1e-6, side, horizon_m=0.2) < 0.3
