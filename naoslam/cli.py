@@ -296,7 +296,8 @@ def _cmd_sweep(args) -> int:
     try:
         res = sweep(args.runs, worlds=args.worlds, controllers=controllers, workers=args.workers,
                     backend=args.backend, out=args.out, ray_address=args.ray_address,
-                    progress=ProgressBar(sys.stderr), veer_sigma=args.veer, profile=_load_profile(args.profile))
+                    progress=ProgressBar(sys.stderr), veer_sigma=args.veer, profile=_load_profile(args.profile),
+                    continuous=args.continuous)
     except (BackendUnavailable, ValueError, FileNotFoundError) as e:
         raise UsageError(str(e)) from None
     print(res.table_md.read_text() if hasattr(res.table_md, "read_text") else res.table_md)
@@ -367,6 +368,7 @@ def _add_experiment_commands(sub) -> None:
     s.add_argument("--veer", type=float, default=0.0, metavar="SIGMA",
                    help="emulator: spread of a per-robot veer [rad per step], drawn per seed (default 0)")
     s.add_argument("--profile", metavar="P", help="landmark profile TOML (default: the paper's green)")
+    s.add_argument("--continuous", action="store_true", help="every run observes while walking (see run --continuous)")
     s.add_argument("--out", default="results/sweep")
     s.set_defaults(func=_cmd_sweep)
 

@@ -122,6 +122,7 @@ FIELDS: dict[str, Callable[[Mapping], object]] = {
     "final_pose_error_m": _key("final_pose_error_m"),
     "path_rms_deviation_m": _key("path_rms_deviation_m"),
     "laser_queries": _key("laser_queries"),
+    "keep_clear_shifts": _key("keep_clear_shifts"),
     "segments": _key("segments"),
     "robot_time_s": _key("robot_time_s"),
     "wall_time_s": _key("wall_time_s"),
@@ -138,7 +139,7 @@ BOX_FIELDS = {
 #: Summary keys every run has; a run that produced no summary gets them all, as None.
 _SUMMARY_KEYS = (
     "world", "robot", "controller", "seed", "reached_goal", "stop_reason", "error", "collisions", "segments",
-    "looks", "laser_queries", "robot_time_s", "wall_time_s", "landmarks_mapped", "min_clearance_m",
+    "looks", "laser_queries", "keep_clear_shifts", "robot_time_s", "wall_time_s", "landmarks_mapped", "min_clearance_m",
     "landmarks_true", "landmark_errors_m", "non_landmarks_mapped", "final_pose_error_m",
     "path_rms_deviation_m", "table6",
 )
@@ -165,6 +166,8 @@ class SweepTask:
         The emulated robots' per-robot veer (``RunConfig.veer_sigma``) [rad per step].
     profile : naoslam.vision.LandmarkProfile or None
         The landmark to recognise (sent whole, like the world); None: the paper's green.
+    continuous : bool
+        Observe while walking (``RunConfig.continuous``).
     """
 
     world: World
@@ -173,6 +176,7 @@ class SweepTask:
     out: str
     veer_sigma: float = 0.0
     profile: object = None
+    continuous: bool = False
 
     @property
     def label(self) -> str:
@@ -205,7 +209,7 @@ def _dir_name(name: str) -> str:
 
 
 def make_tasks(runs: int, worlds: Sequence, controllers: Sequence[str], out, veer_sigma: float = 0.0,
-               profile=None) -> list[SweepTask]:
+               profile=None, continuous: bool = False) -> list[SweepTask]:
     """The sweep's tasks: seeds ``0 .. runs-1`` for every world and controller, in that nesting order.
 
     Parameters
@@ -245,6 +249,8 @@ def make_tasks(runs: int, worlds: Sequence, controllers: Sequence[str], out, vee
         raise ValueError(f"controllers must not repeat, got {controllers!r}")
     if not isinstance(out, (str, os.PathLike)):
         raise ValueError(f"out must be a path, got {type(out).__name__}")
+    if not isinstance(continuous, bool):
+        raise ValueError(f"continuous must be a bool, got {continuous!r}")
     loaded = []
     for i, w in enumerate(worlds):
         if not isinstance(w, (str, os.PathLike, World)):
@@ -255,7 +261,7 @@ def make_tasks(runs: int, worlds: Sequence, controllers: Sequence[str], out, vee
         raise ValueError(f"worlds must have distinct names, got {[w.name for w in loaded]!r}")
     out = Path(out)
     return [SweepTask(world=w, controller=c, seed=s, out=str(out / d / c / f"seed-{s}"), veer_sigma=veer_sigma,
-                      profile=profile)
+                      profile=profile, continuous=continuous)
             for w, d in zip(loaded, dirs) for c in controllers for s in range(int(runs))]
 
 
@@ -277,7 +283,7 @@ def run_task(task: SweepTask) -> dict:
     """
     try:
         summary = run(RunConfig(world=task.world, controller=task.controller, seed=task.seed, out=Path(task.out),
-                                veer_sigma=task.veer_sigma, profile=task.profile))
+                                veer_sigma=task.veer_sigma, profile=task.profile, continuous=task.continuous))
     except Exception as exc:  # noqa: BLE001 - a sweep records a failed run and goes on
         error = f"{type(exc).__name__}: {exc}"
         _log.warning("run %s failed: %s", task.label, error)
@@ -635,7 +641,8 @@ class ProgressBar:
 
 def sweep(runs: int, *, worlds: Sequence = ("two-landmarks",), controllers: Sequence[str] = CONTROLLERS,
           workers: int | None = None, backend: str = "local", out="results/sweep", ray_address: str | None = None,
-          progress: Progress | None = None, veer_sigma: float = 0.0, profile=None) -> SweepResult:
+          progress: Progress | None = None, veer_sigma: float = 0.0, profile=None,
+          continuous: bool = False) -> SweepResult:
     """Run a Monte Carlo sweep and write ``sweep.json``, ``table.csv``, ``table.md`` and ``boxplot.png``.
 
     Parameters
@@ -659,6 +666,12 @@ def sweep(runs: int, *, worlds: Sequence = ("two-landmarks",), controllers: Sequ
         unless Ray is already initialised in this process, which is then used.
     progress : callable(done, total, summary) or None
         Called in this process as each run completes, in completion order.
+    veer_sigma : float
+        The emulated robots' per-robot veer [rad per step] (``RunConfig.veer_sigma``).
+    profile : naoslam.vision.LandmarkProfile or None
+        The landmark to recognise; None: the paper's green.
+    continuous : bool
+        Every run observes while walking (``RunConfig.continuous``).
 
     Returns
     -------
@@ -686,7 +699,7 @@ def sweep(runs: int, *, worlds: Sequence = ("two-landmarks",), controllers: Sequ
     if backend == "ray":
         _import_ray()  # fail before any run, not after
     out = Path(out)
-    tasks = make_tasks(runs, worlds, controllers, out, veer_sigma, profile)
+    tasks = make_tasks(runs, worlds, controllers, out, veer_sigma, profile, continuous)
     out.mkdir(parents=True, exist_ok=True)
     results: list[dict | None] = [None] * len(tasks)
     done = 0

@@ -237,6 +237,17 @@ def test_ray_backend_without_ray_is_a_clear_error(tmp_path, monkeypatch):
     assert not (tmp_path / "s").exists()
 
 
+def test_run_task_passes_the_run_options_on(tmp_path, monkeypatch):
+    seen = []
+    monkeypatch.setattr(sw, "run", lambda cfg: seen.append(cfg) or {"seed": cfg.seed})
+    (task,) = sw.make_tasks(1, [WORLD], ["pi"], tmp_path, veer_sigma=0.002, continuous=True)
+    sw.run_task(task)
+    (cfg,) = seen
+    assert (cfg.controller, cfg.seed, cfg.veer_sigma, cfg.continuous) == ("pi", 0, 0.002, True)
+    with pytest.raises(ValueError, match="continuous"):
+        sw.make_tasks(1, [WORLD], ["pi"], tmp_path, continuous="yes")
+
+
 def test_run_task_records_a_failed_run(tmp_path, monkeypatch):
     task = sw.make_tasks(1, [WORLD], ["pi"], tmp_path)[0]
 
