@@ -223,8 +223,14 @@ def keep_clear_shift(pose: Pose2D, walk: Pose2D, points, *, half_width_m: float,
     The shift δ moves the walk's end along the robot's y axis; the body at
     instant t moves by min(t, 1)·δ. The answer is δ = 0 when that keeps clear,
     else the feasible δ of least magnitude within ``±max_shift_m`` (found on a
-    grid of 201 shifts and refined by bisection to 1e-7 m), else the grid's
-    shift that leaves the largest clearance. (For a straight walk the
+    grid of 201 shifts and refined by bisection to 1e-7 m). When none is
+    feasible (something is already too close, or a gate is narrower than the
+    body and twice the clearance), the same is asked of the instants the walk
+    still decides, its end and the horizon, and failing that the grid's shift
+    that leaves the most clearance there; `margin_m` is then negative. (A
+    maximin over every instant pushed the body to the limit to gain a
+    millimetre at the walk's first instant, and made it weave through a gate
+    too narrow for the clearance.) (For a straight walk the
     feasible set is exact: each point and instant forbids the open interval
     ``((b - w)/t, (b + w)/t)``, b the point's lateral offset from the unshifted
     body, w = `half_width_m` + sqrt(`clearance_m`² - e²), e its distance beyond
@@ -287,30 +293,54 @@ def keep_clear_shift(pose: Pose2D, walk: Pose2D, points, *, half_width_m: float,
     a0, b0 = a0[pair], b0[pair]
     sa = np.broadcast_to(s * sn, pair.shape)[pair]   # d(a)/d(shift) = -s sin(heading)
     sb = np.broadcast_to(s * c, pair.shape)[pair]    # d(b)/d(shift) = -s cos(heading)
+    tt = np.broadcast_to(t[None, :], pair.shape)[pair]
 
-    def margin(shift: np.ndarray) -> np.ndarray:
-        shift = np.asarray(shift, dtype=float).reshape(-1, 1)
-        return dist(a0[None, :] - sa[None, :] * shift, b0[None, :] - sb[None, :] * shift).min(axis=1) - clearance_m
+    def margin_of(sel):
+        a, b, da, db = a0[sel], b0[sel], sa[sel], sb[sel]
 
-    m0 = float(margin(0.0)[0])
-    if m0 >= 0.0:
-        return KeepClear(0.0, m0)
+        def margin(shift) -> np.ndarray:
+            shift = np.asarray(shift, dtype=float).reshape(-1, 1)
+            if a.size == 0:
+                return np.full(shift.shape[0], math.inf)
+            return dist(a[None, :] - da[None, :] * shift, b[None, :] - db[None, :] * shift).min(axis=1) - clearance_m
+        return margin
+
+    everything = margin_of(slice(None))
     grid = np.linspace(-max_shift_m, max_shift_m, 201)
-    m = np.concatenate([margin(chunk) for chunk in np.array_split(grid, max(1, len(a0) // 2000 + 1))])
+    least = _least_feasible(everything, grid)
+    if least is not None:
+        return KeepClear(least, float(max(everything(least)[0], 0.0)))
+    # No shift keeps clear over the whole walk: what is already too close now cannot be helped (a maximin
+    # over every instant pushed the body to the limit for a millimetre at the walk's first instant, and
+    # made it weave through a gate too narrow for the clearance). Keep clear where the walk still decides:
+    # at its end and over the horizon; if not even there, as far as possible there.
+    late_idx = np.flatnonzero(tt >= 1.0)
+    late = margin_of(late_idx)
+    least = _least_feasible(late, grid) if late_idx.size else 0.0
+    if least is None:
+        m = np.concatenate([late(chunk) for chunk in np.array_split(grid, max(1, late_idx.size // 2000 + 1))])
+        # The largest margin; among equals, the smallest shift.
+        least = float(grid[int(np.lexsort((np.abs(grid), -m))[0])])
+    return KeepClear(float(least), float(everything(least)[0]))
+
+
+def _least_feasible(margin, grid: np.ndarray) -> float | None:
+    """The shift of least magnitude with ``margin(shift) >= 0``: 0 if it is one, else the feasible grid
+    point nearest 0 refined by bisection toward 0 to 1e-7; None when no grid point is feasible."""
+    if margin(0.0)[0] >= 0.0:
+        return 0.0
+    m = np.concatenate([margin(chunk) for chunk in np.array_split(grid, 8)])
     ok = np.flatnonzero(m >= 0.0)
     if len(ok) == 0:
-        # The largest margin; among equals, the smallest shift.
-        i = int(np.lexsort((np.abs(grid), -m))[0])
-        return KeepClear(float(grid[i]), float(m[i]))
+        return None
     j = int(ok[np.argmin(np.abs(grid[ok]))])
     good = float(grid[j])
+    # The grid's neighbour toward 0 is infeasible (else it would have been chosen), or 0 itself.
     bad = 0.0 if abs(good) <= (grid[1] - grid[0]) else float(grid[j - 1] if good > 0 else grid[j + 1])
-    if margin(bad)[0] >= 0.0:  # pragma: no cover - the grid's neighbour toward 0 is infeasible by construction
-        good = bad
     while abs(good - bad) > 1e-7:
         mid = 0.5 * (good + bad)
         if margin(mid)[0] >= 0.0:
             good = mid
         else:
             bad = mid
-    return KeepClear(good, float(max(margin(good)[0], 0.0)))
+    return good

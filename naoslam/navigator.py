@@ -311,6 +311,7 @@ class Navigator:
         self._radius: dict = {}
         self._obstacles_map = np.zeros((0, 2))
         self._walk_wall_s = 0.0
+        self._warned_narrow = False
         self._head: tuple[float, float] | None = None
         from scipy.stats import chi2
 
@@ -532,8 +533,11 @@ class Navigator:
         if kc.shift_m == 0.0:
             return cmd, 0.0
         if kc.margin_m < 0:
-            _log.warning("no sideways shift within %.2f m keeps %.2f m beside the body; best leaves %.3f m less",
-                         p.max_keep_clear_m, p.safety_distance_m, -kc.margin_m)
+            # Once a run at WARNING: a gate narrower than the clearance says so at every segment through it.
+            level = logging.INFO if self._warned_narrow else logging.WARNING
+            self._warned_narrow = True
+            _log.log(level, "no sideways shift within %.2f m keeps %.2f m beside the body; best leaves %.3f m less",
+                     p.max_keep_clear_m, p.safety_distance_m, -kc.margin_m)
         return Pose2D(cmd.x, cmd.y + kc.shift_m, cmd.theta), kc.shift_m
 
     def _obstacle_points(self) -> np.ndarray:
@@ -557,6 +561,7 @@ class Navigator:
                              f"(NonBlockingRobot); {type(robot).__name__} is not one")
         self._odo = start = robot.getOdometry()
         self._safety_stop = False
+        self._warned_narrow = False
         self._head = tuple(robot.getHeadAngles()) if isinstance(robot, HeadRobot) else None
         head0 = self._head
         self.ekf = EkfSlam(start, np.diag(np.square(p.initial_sigma)), gate_probability=p.gate_probability)

@@ -286,3 +286,21 @@ def test_open_loop_keeps_the_safety_distance_beside_the_body(keep_clear):
         # The issue's rule alone (stop when something is *ahead*) lets the veer bring the body this close.
         assert res.keep_clear_shifts == 0
         assert clearance < 0.25
+
+
+def test_a_gate_too_narrow_for_the_clearance_is_passed_in_the_middle_and_said_once(caplog):
+    # 0.7 m between the landmarks' faces: a 0.32 m body keeps at most 0.19 m from each.
+    narrow = ((1.0, 0.4, 0.05), (1.0, -0.4, 0.05))
+    paths = {}
+    for keep_clear in (True, False):
+        robot = KinematicRobot(discs=narrow)
+        caplog.clear()
+        with caplog.at_level("INFO", logger="naoslam.navigator"):
+            res = Navigator(robot, TruthObserver(robot, narrow), PStub(), NavigatorParams(keep_clear=keep_clear),
+                            truth=robot.ground_truth).run()
+        assert res.reached_goal
+        paths[keep_clear] = np.array([r.true_pose.y for r in res.records])
+        said = [r.levelname for r in caplog.records if "no sideways shift" in r.getMessage()]
+        assert (said.count("WARNING"), len(said) > 0) == ((1, True) if keep_clear else (0, False))
+    # The middle is the best there is: the safety layer leaves the path as the controller walks it (no weaving).
+    assert np.max(np.abs(paths[True] - paths[False])) < 0.003
