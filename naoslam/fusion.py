@@ -38,7 +38,8 @@ from typing import Callable, Protocol, Sequence, runtime_checkable
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from .laser import URG04LX_STEP_RAD, Cluster, LaserParams, clusters_in_robot_frame, extract_clusters
+from .laser import (URG04LX_STEP_RAD, Cluster, LaserParams, ScanCoverage, clusters_in_robot_frame, extract_clusters,
+                    scan_coverage)
 from .robot import CAMERAS, CameraImage, LaserScan, wrap_angle
 from .validate import real
 
@@ -467,6 +468,9 @@ class Look:
         Camera candidates, and those recognised as landmarks.
     recognition_wall_s, robot_time_s : float
         The recogniser's wall time and the look's robot time [s].
+    coverage : naoslam.laser.ScanCoverage or None
+        Where the scan looked (None: no scan, or unknown): obstacles remembered
+        from earlier scans outside it are still there as far as the robot knows.
     """
 
     landmarks: tuple["LandmarkReading", ...] = ()
@@ -476,6 +480,7 @@ class Look:
     recognised: int = 0
     recognition_wall_s: float = 0.0
     robot_time_s: float = 0.0
+    coverage: ScanCoverage | None = None
 
 
 # ---------------------------------------------------------------------------
@@ -549,6 +554,7 @@ class Observer:
         self.laser_queries = 0
         self.last_detections: tuple = ()
         self.last_recognition_wall_s = 0.0
+        self.last_scan: LaserScan | None = None
 
     def look(self, robot) -> FusionResult:
         """One look: image, recognition, and (if a landmark is recognised) scan and matching.
@@ -578,12 +584,14 @@ class Observer:
                                  "not a sequence of detections") from None
         dets = _check_inputs(detections, ())
         self.last_detections = tuple(detections)
+        self.last_scan = None
         if not self._always and not any(lm for _, _, lm in dets):
             return FusionResult((), (), (), False, image.stamp_s, None)
         scan = robot.getScan()
         if not isinstance(scan, LaserScan):
             raise ValueError(f"robot.getScan returned {type(scan).__name__}, not a LaserScan")
         self.laser_queries += 1
+        self.last_scan = scan
         clusters = clusters_in_robot_frame(
             extract_clusters(scan, params=self._laser_params, radius_m=self._radius), scan)
         cam = (image.camera_pose.x, image.camera_pose.y)
@@ -597,8 +605,9 @@ class Observer:
         contains the object (the known `landmark_radius_m`, times √2 for a
         box, whose corners stick out; else half the cluster's extent: a
         cylinder's visible chord is about its diameter); obstacles are given as their
-        laser points; ``robot_time_s`` is the look's duration on the robot's
-        clock [s], ``recognition_wall_s`` the recogniser's wall time [s].
+        laser points, with the sector the scan covered; ``robot_time_s`` is the
+        look's duration on the robot's clock [s], ``recognition_wall_s`` the
+        recogniser's wall time [s].
         """
         t0 = robot.now_s() if callable(getattr(robot, "now_s", None)) else 0.0
         res = self.look(robot)
@@ -611,4 +620,6 @@ class Observer:
         dets = self.last_detections
         return Look(readings, pts, laser_queried=res.laser_queried, detections=len(dets),
                               recognised=sum(bool(d.is_landmark) for d in dets),
-                              recognition_wall_s=self.last_recognition_wall_s, robot_time_s=float(t1 - t0))
+                              recognition_wall_s=self.last_recognition_wall_s, robot_time_s=float(t1 - t0),
+                              coverage=(scan_coverage(self.last_scan, self._laser_params)
+                                        if self.last_scan is not None else None))

@@ -68,6 +68,8 @@ __all__ = [
     "extract_clusters",
     "to_robot_frame",
     "clusters_in_robot_frame",
+    "ScanCoverage",
+    "scan_coverage",
 ]
 
 log = logging.getLogger(__name__)
@@ -774,3 +776,60 @@ def clusters_in_robot_frame(clusters, scan: LaserScan) -> tuple[Cluster, ...]:
     if not isinstance(scan, LaserScan):
         raise ValueError(f"scan must be a LaserScan, got {type(scan).__name__}")
     return tuple(to_robot_frame(c, scan.sensor_pose) for c in clusters)
+
+
+@dataclass(frozen=True)
+class ScanCoverage:
+    """Where one scan looked, in the robot frame: the sector its window covers.
+
+    A point in the sector would have been in the scan's returns had an
+    object been there (unless something nearer hid it): the navigator
+    forgets remembered obstacles inside it and keeps those outside, which the
+    laser, turned with the head, did not look at.
+
+    Attributes
+    ----------
+    x_m, y_m, yaw_rad : float
+        The laser's position and heading in the robot frame [m, m, rad].
+    bearing_min_rad, bearing_max_rad : float
+        The window's bearings about the laser's heading [rad].
+    range_max_m : float
+        The window's far edge [m].
+    """
+
+    x_m: float
+    y_m: float
+    yaw_rad: float
+    bearing_min_rad: float
+    bearing_max_rad: float
+    range_max_m: float
+
+    def __post_init__(self):
+        for name in ("x_m", "y_m", "yaw_rad", "bearing_min_rad", "bearing_max_rad", "range_max_m"):
+            real(name, getattr(self, name))
+        if not self.bearing_min_rad <= self.bearing_max_rad:
+            raise ValueError(f"bearing_min_rad must be <= bearing_max_rad, got "
+                             f"{self.bearing_min_rad} and {self.bearing_max_rad}")
+        if self.range_max_m < 0:
+            raise ValueError(f"range_max_m must be >= 0, got {self.range_max_m}")
+
+    def contains(self, points_xy) -> np.ndarray:
+        """Mask of the (n, 2) robot-frame points [m] inside the sector."""
+        p = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+        dx, dy = p[:, 0] - self.x_m, p[:, 1] - self.y_m
+        r = np.hypot(dx, dy)
+        b = np.arctan2(dy, dx) - self.yaw_rad
+        b = (b + math.pi) % (2.0 * math.pi) - math.pi
+        return (r <= self.range_max_m) & (b >= self.bearing_min_rad) & (b <= self.bearing_max_rad)
+
+
+def scan_coverage(scan: LaserScan, params: LaserParams = LaserParams()) -> ScanCoverage:
+    """The sector `scan` covers through the window of `params`, in the robot frame (planar:
+    ``scan.sensor_pose``'s x, y and yaw)."""
+    if not isinstance(scan, LaserScan):
+        raise ValueError(f"scan must be a LaserScan, got {type(scan).__name__}")
+    a = np.asarray(scan.angles_rad, dtype=float)
+    lo = max(float(a.min()), params.bearing_min_rad) if a.size else 0.0
+    hi = min(float(a.max()), params.bearing_max_rad) if a.size else 0.0
+    sp = scan.sensor_pose
+    return ScanCoverage(sp.x, sp.y, sp.yaw, lo, max(lo, hi), min(scan.range_max_m, params.range_max_m))

@@ -104,6 +104,10 @@ class NavigatorParams:
         issue's rule "stop when an object is within the safety distance ahead".
     max_keep_clear_m : float
         Largest such shift in one segment [m].
+    obstacle_memory_m : float
+        Obstacles seen by an earlier scan but outside the last scan's sector
+        are remembered while this close to the robot [m] (see
+        :meth:`Navigator._remember_obstacles`).
     goal_tolerance_m : float
         The goal is reached when this close along the path.
     max_segments : int
@@ -173,6 +177,7 @@ class NavigatorParams:
     body_back_m: float = 0.07
     keep_clear: bool = True
     max_keep_clear_m: float = 0.15
+    obstacle_memory_m: float = 3.0
     goal_tolerance_m: float = 0.02
     max_segments: int = 60
     motion_noise: tuple[float, float, float, float] = (5e-4, 3.2e-4, 2.5e-3, 1.5e-3)
@@ -192,7 +197,8 @@ class NavigatorParams:
         if self.mission not in ("pass-between", "approach"):
             raise ValueError(f"mission must be 'pass-between' or 'approach', got {self.mission!r}")
         for name in ("safety_distance_m", "step_length_m", "max_lateral_m", "min_gap_m", "beyond_m",
-                     "body_front_m", "half_width_m", "body_back_m", "max_keep_clear_m", "goal_tolerance_m"):
+                     "body_front_m", "half_width_m", "body_back_m", "max_keep_clear_m", "obstacle_memory_m",
+                     "goal_tolerance_m"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
@@ -352,11 +358,27 @@ class Navigator:
                 result.laser_points_map.extend(pose.transform_points(reading.points).tolist())
             logged.append(entry | {"id": up.landmark_id, "new": up.new, "accepted": up.accepted,
                                    "mahalanobis2": up.mahalanobis2})
-        # Obstacles are kept in the map frame until the next scan replaces them.
         if obs.laser_queried:
-            self._obstacles_map = (self.ekf.pose.transform_points(obs.obstacle_points)
-                                   if len(obs.obstacle_points) else np.zeros((0, 2)))
+            self._remember_obstacles(obs)
         return obs, logged
+
+    def _remember_obstacles(self, obs: Look) -> None:
+        """Obstacles, in the map frame: the scan's, and the remembered ones it did not look at.
+
+        A scan replaces what was remembered inside the sector it covered
+        (``obs.coverage``); outside it (the laser turns with the head, which
+        may be tracking a landmark to the side) earlier obstacles are kept
+        while within ``obstacle_memory_m`` of the robot. Without a coverage
+        (an observer that does not say) the scan replaces everything.
+        """
+        pose = self.ekf.pose
+        new = pose.transform_points(obs.obstacle_points) if len(obs.obstacle_points) else np.zeros((0, 2))
+        old = self._obstacles_map
+        if obs.coverage is not None and len(old):
+            local = pose.inverse().transform_points(old)
+            keep = ~obs.coverage.contains(local) & (np.hypot(local[:, 0], local[:, 1]) <= self.params.obstacle_memory_m)
+            new = np.vstack((old[keep], new))
+        self._obstacles_map = new
 
     def _associate(self, reading: LandmarkReading, pose: Pose2D):
         """``(id, d²)``: a mapped landmark inside the gate, a new id, or ``(None, d²)`` when ambiguous.
@@ -562,6 +584,8 @@ class Navigator:
         self._odo = start = robot.getOdometry()
         self._safety_stop = False
         self._warned_narrow = False
+        self._obstacles_map = np.zeros((0, 2))
+        self._radius = {}
         self._head = tuple(robot.getHeadAngles()) if isinstance(robot, HeadRobot) else None
         head0 = self._head
         self.ekf = EkfSlam(start, np.diag(np.square(p.initial_sigma)), gate_probability=p.gate_probability)

@@ -368,12 +368,17 @@ def test_observer_gives_the_navigator_its_observation():
     assert nav.obstacle_points.shape[1] == 2 and len(nav.obstacle_points) > 5
     assert np.all(np.hypot(*nav.obstacle_points.T) < 0.8)  # the box's face, not the landmark's
     assert nav.robot_time_s > 0 and nav.recognition_wall_s >= 0
+    # Where the scan looked: the laser's window about its pose; the obstacle's points are inside it.
+    assert nav.coverage is not None and nav.coverage.x_m == robot.laser_pose.x
+    assert nav.coverage.contains(nav.obstacle_points).all()
+    assert not nav.coverage.contains([[-1.0, -1.0]]).any()  # behind-right, outside the paper's ±60°
     # radius unknown: half the visible chord
     nav2 = Observer(oracle(robot, {(0.8, 0.3)})).observe(robot)
     assert nav2.landmarks[0].radius_m == pytest.approx(0.04, abs=0.01)
     # nothing recognised: no scan, no obstacles
     empty = Observer(oracle(robot, set())).observe(robot)
     assert not empty.laser_queried and empty.landmarks == () and empty.obstacle_points.shape == (0, 2)
+    assert empty.coverage is None
 
 
 def test_observer_bad_input_leaves_counters_unchanged():

@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from naoslam.laser import (
     Cluster,
     LaserParams,
+    ScanCoverage,
     URG04LX_STEP_RAD,
     cluster_polar,
     clusters_in_robot_frame,
@@ -19,6 +20,7 @@ from naoslam.laser import (
     fit_square_centre,
     kmeans_partition,
     polar_to_points,
+    scan_coverage,
     segment_by_gaps,
     to_robot_frame,
     window_mask,
@@ -554,3 +556,24 @@ def test_fit_square_centre_bad_input_and_few_points():
     centre, cov = fit_square_centre(np.array([[0.5, 0.0], [0.5, 0.01]]), 0.05)
     assert centre[0] == pytest.approx(0.55, abs=1e-9)
     assert np.all(np.linalg.eigvalsh(cov) >= 0.05 ** 2)  # two points barely say anything
+
+
+def test_scan_coverage_is_the_window_turned_with_the_head():
+    # A laser 0.05 m ahead of the robot frame, turned 90° left with the head, window ±120° out to 4 m.
+    scan = LaserScan(ANGLES, np.full(ANGLES.shape, np.nan), np.zeros(ANGLES.shape, dtype=int), 0.0,
+                     Pose3D(x=0.05, yaw=math.pi / 2))
+    params = LaserParams(range_max_m=4.0, bearing_min_rad=-2 * math.pi / 3, bearing_max_rad=2 * math.pi / 3)
+    cov = scan_coverage(scan, params)
+    assert (cov.x_m, cov.yaw_rad, cov.range_max_m) == (0.05, math.pi / 2, 4.0)
+    # The scan's own angles bound the window: the URG-04LX scans ±119.5°.
+    assert (cov.bearing_min_rad, cov.bearing_max_rad) == (ANGLES.min(), ANGLES.max())
+    # Left, behind and ahead are in view (90° ± 119.5° spans -29.5° .. 209.5°); ahead-right is not; nor beyond 4 m.
+    pts = [[0.05, 1.0], [-1.0, 0.0], [1.0, 0.0], [1.0, -1.0], [0.05, 4.5]]
+    assert cov.contains(pts).tolist() == [True, True, True, False, False]
+    # And the window of the parameters (the paper's ±60°, 1 m).
+    narrow = scan_coverage(scan, LaserParams())
+    assert (narrow.bearing_min_rad, narrow.bearing_max_rad, narrow.range_max_m) == (-math.pi / 3, math.pi / 3, 1.0)
+    with pytest.raises(ValueError, match="bearing_min_rad"):
+        ScanCoverage(0, 0, 0, 1.0, -1.0, 3.0)
+    with pytest.raises(ValueError, match="range_max_m"):
+        ScanCoverage(0, 0, 0, -1.0, 1.0, -3.0)

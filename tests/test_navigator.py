@@ -1,4 +1,5 @@
 """The navigation loop on the in-memory robot, with a perception stand-in that sees the true discs."""
+import dataclasses
 import math
 
 import numpy as np
@@ -304,3 +305,38 @@ def test_a_gate_too_narrow_for_the_clearance_is_passed_in_the_middle_and_said_on
         assert (said.count("WARNING"), len(said) > 0) == ((1, True) if keep_clear else (0, False))
     # The middle is the best there is: the safety layer leaves the path as the controller walks it (no weaving).
     assert np.max(np.abs(paths[True] - paths[False])) < 0.003
+
+
+class OnceObserver(TruthObserver):
+    """Ranges the obstacles on the first scan only; later scans cover only `later_sector` (bearings about
+    the robot's heading, 3 m) and see nothing there: as a laser turned away with the head would."""
+
+    def __init__(self, robot, landmarks, obstacles, later_sector):
+        super().__init__(robot, landmarks, obstacles)
+        self.later_sector, self.scans = later_sector, 0
+
+    def observe(self, robot):
+        from naoslam.laser import ScanCoverage
+
+        look = super().observe(robot)
+        if not look.laser_queried:
+            return look
+        self.scans += 1
+        if self.scans == 1:
+            return dataclasses.replace(look, coverage=ScanCoverage(0, 0, 0, -math.pi, math.pi, 3.0))
+        lo, hi = self.later_sector
+        return dataclasses.replace(look, obstacle_points=np.zeros((0, 2)), coverage=ScanCoverage(0, 0, 0, lo, hi, 3.0))
+
+
+@pytest.mark.parametrize("later_sector, remembered", [((0.8, 1.6), True), ((-0.5, 0.5), False)])
+def test_obstacles_out_of_the_lasers_view_are_remembered(later_sector, remembered):
+    obstacle = ((0.9, 0.0, 0.05),)
+    robot = KinematicRobot(discs=GATE + obstacle)
+    res = Navigator(robot, OnceObserver(robot, GATE, obstacle, later_sector), PStub()).run()
+    if remembered:
+        # Later scans looked away (to the left): the obstacle ahead is still there, and the robot stops before it.
+        assert res.stop_reason == "obstacle"
+        assert 0.9 - 0.05 - (robot.ground_truth().x + NavigatorParams().body_front_m) >= 0.3 - 0.01
+    else:
+        # Later scans looked where it was and saw nothing: it is gone, and the robot walks on.
+        assert res.reached_goal
