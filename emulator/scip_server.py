@@ -514,13 +514,20 @@ class VirtualUrg:
         # truncate: the reply stops half-way, then the blank line of the next one
         return reply[: len(reply) // 2] + b"\n\n"
 
-    def _cmd_GD(self, line, params, width=3):
-        code = line[:2].decode()
-        p, err = self._scan_params(code, params)
+    def _refused_scan(self, line, params):
+        """``(range, None)`` for a scan request that can be served, or ``(None, reply)`` refusing it:
+        bad parameters, or the sensor's (injected) malfunction status."""
+        p, err = self._scan_params(line[:2].decode(), params)
         if err:
-            return scip.encode_reply(line, err)
+            return None, scip.encode_reply(line, err)
         if self.scan_status is not None:
-            return scip.encode_reply(line, self.scan_status)
+            return None, scip.encode_reply(line, self.scan_status)
+        return p, None
+
+    def _cmd_GD(self, line, params, width=3):
+        p, refused = self._refused_scan(line, params)
+        if refused is not None:
+            return refused
         if not self.laser_on:
             return scip.encode_reply(line, "10")
         return self._scan_reply(line, "00", *p, width)
@@ -529,12 +536,9 @@ class VirtualUrg:
         return self._cmd_GD(line, params, width=2)
 
     def _cmd_MD(self, line, params, width=3):
-        code = line[:2].decode()
-        p, err = self._scan_params(code, params)
-        if err:
-            return scip.encode_reply(line, err)
-        if self.scan_status is not None:
-            return scip.encode_reply(line, self.scan_status)
+        p, refused = self._refused_scan(line, params)
+        if refused is not None:
+            return refused
         interval, count = int(params[10:11]), int(params[11:13])
         self.laser_on = True
         body, sep, tag = line.partition(b";")

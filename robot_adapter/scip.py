@@ -299,33 +299,32 @@ def _int_param(name: str, value, lo: int, hi: int) -> int:
     return int(value)
 
 
-def gd_command(start: int, end: int, cluster: int = 1, *, tag: str = "", width: int = 3) -> bytes:
-    """``GD``/``GS`` (3-/2-character values): one scan of steps `start`..`end`."""
+def _scan_request(start: int, end: int, cluster: int, width: int, codes: dict[int, str]) -> tuple[str, str]:
+    """The command code for `width` and the ``start end cluster`` field every scan request opens with."""
     s = _int_param("start", start, 0, 9999)
     e = _int_param("end", end, 0, 9999)
     c = _int_param("cluster", cluster, 0, 99)
     if e < s:
         raise ValueError(f"end ({e}) must not be smaller than start ({s})")
-    code = {3: "GD", 2: "GS"}.get(width)
+    code = codes.get(width)
     if code is None:
-        raise ValueError(f"width must be 3 (GD) or 2 (GS), got {width!r}")
-    return command(code, f"{s:04d}{e:04d}{c:02d}", tag)
+        raise ValueError(f"width must be {' or '.join(f'{w} ({c})' for w, c in codes.items())}, got {width!r}")
+    return code, f"{s:04d}{e:04d}{c:02d}"
+
+
+def gd_command(start: int, end: int, cluster: int = 1, *, tag: str = "", width: int = 3) -> bytes:
+    """``GD``/``GS`` (3-/2-character values): one scan of steps `start`..`end`."""
+    code, field = _scan_request(start, end, cluster, width, {3: "GD", 2: "GS"})
+    return command(code, field, tag)
 
 
 def md_command(start: int, end: int, cluster: int = 1, interval: int = 0, count: int = 0,
                *, tag: str = "", width: int = 3) -> bytes:
     """``MD``/``MS``: `count` scans (0: until ``QT``), skipping `interval` scans between frames."""
-    s = _int_param("start", start, 0, 9999)
-    e = _int_param("end", end, 0, 9999)
-    c = _int_param("cluster", cluster, 0, 99)
+    code, field = _scan_request(start, end, cluster, width, {3: "MD", 2: "MS"})
     i = _int_param("interval", interval, 0, 9)
     n = _int_param("count", count, 0, 99)
-    if e < s:
-        raise ValueError(f"end ({e}) must not be smaller than start ({s})")
-    code = {3: "MD", 2: "MS"}.get(width)
-    if code is None:
-        raise ValueError(f"width must be 3 (MD) or 2 (MS), got {width!r}")
-    return command(code, f"{s:04d}{e:04d}{c:02d}{i:1d}{n:02d}", tag)
+    return command(code, f"{field}{i:1d}{n:02d}", tag)
 
 
 def parse_command(line: bytes) -> tuple[str, str, str]:
