@@ -199,3 +199,14 @@ def test_keep_clear_follows_the_walks_turn():
     assert kc.margin_m >= 0 and kc.shift_m > straight.shift_m > 0  # turning toward it needs more
     assert _body_clearance(turn, kc.shift_m, side, horizon_m=0.2) >= 0.3 - 1e-9
     assert _body_clearance(turn, kc.shift_m - 1e-6, side, horizon_m=0.2) < 0.3
+
+
+def test_bench_suite_runs_quick():
+    from bench import bench_navigator, suites
+
+    assert "navigator" in suites()
+    rows = bench_navigator.run(quick=True)
+    assert len(rows) == 2 and all(r.suite == "navigator" and r.unit == "ms" for r in rows)
+    assert all(r.value > 0 and r.baseline > 0 and r.ratio == pytest.approx(r.baseline / r.value) for r in rows)
+    # The §4.1 pose is one where the open-loop robot had to be shifted away from the right landmark.
+    assert "shift 0.0 cm" not in rows[0].name
