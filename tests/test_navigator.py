@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from naoslam.fusion import LandmarkReading, Look
+from naoslam.laser import ScanCoverage
 from naoslam.navigator import Navigator, NavigatorParams, segment_command
 from naoslam.mission import ReferencePath
 from naoslam.robot import Pose2D
@@ -42,9 +43,13 @@ class TruthObserver:
             LandmarkReading(rng + self.rng.normal(0, 0.01), brg + self.rng.normal(0, 0.01), R, r)
             for rng, brg, r in seen
         )
-        pts = np.array([[(rng - r) * math.cos(b), (rng - r) * math.sin(b)] for rng, b, r in self._visible(self.obstacles, self.obstacle_range, math.radians(120))])
+        laser = math.radians(120)
+        pts = np.array([[(rng - r) * math.cos(b), (rng - r) * math.sin(b)]
+                        for rng, b, r in self._visible(self.obstacles, self.obstacle_range, laser)])
+        head = robot.getHeadAngles()[0] if hasattr(robot, "getHeadAngles") else 0.0
+        coverage = ScanCoverage(0.0, 0.0, head, -laser, laser, self.obstacle_range) if seen else None
         return Look(readings, pts.reshape(-1, 2), laser_queried=bool(seen), detections=len(seen),
-                           recognised=len(seen))
+                    recognised=len(seen), coverage=coverage)
 
 
 class Drifting(KinematicRobot):
@@ -316,8 +321,6 @@ class OnceObserver(TruthObserver):
         self.later_sector, self.scans = later_sector, 0
 
     def observe(self, robot):
-        from naoslam.laser import ScanCoverage
-
         look = super().observe(robot)
         if not look.laser_queried:
             return look
@@ -340,3 +343,18 @@ def test_obstacles_out_of_the_lasers_view_are_remembered(later_sector, remembere
     else:
         # Later scans looked where it was and saw nothing: it is gone, and the robot walks on.
         assert res.reached_goal
+
+
+@pytest.mark.parametrize("controller", [PStub(), None], ids=["closed-loop", "open-loop"])
+def test_a_wall_beside_the_path_is_kept_at_the_safety_distance(controller):
+    # A wall of posts 0.38 m left of the path from 0.6 m on: the middle of the gate would pass it 0.22 m off.
+    wall = tuple((x, 0.40, 0.02) for x in np.arange(0.6, 2.6, 0.05))
+    lm = ((1.2, 0.95, 0.05), (1.2, -0.95, 0.05))
+    robot = KinematicRobot(discs=lm + wall)
+    res = Navigator(robot, TruthObserver(robot, lm, wall), controller, truth=robot.ground_truth).run()
+    assert res.reached_goal and res.keep_clear_shifts > 0
+    assert _body_clearance(res.records, wall) >= 0.3 - 0.01
+    # Shifted right by what the wall needs (0.38 - 0.16 - 0.3 = 0.08 m) and held there: the controller pulls
+    # toward the path, the safety rule back; no runaway either way.
+    y = [r.true_pose.y for r in res.records[-5:]]
+    assert all(-0.10 < v < -0.06 for v in y)
