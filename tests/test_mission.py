@@ -210,3 +210,37 @@ def test_bench_suite_runs_quick():
     assert all(r.value > 0 and r.baseline > 0 and r.ratio == pytest.approx(r.baseline / r.value) for r in rows)
     # The §4.1 pose is one where the open-loop robot had to be shifted away from the right landmark.
     assert "shift 0.0 cm" not in rows[0].name
+
+
+def _never_in_the_corridor(walk: Pose2D, points, horizon_m, samples=10) -> bool:
+    """No point is ever within the unshifted body's half-width sideways (those are the stop rule's)."""
+    length = math.hypot(walk.x, walk.y)
+    n = samples + math.ceil(samples * horizon_m / length)
+    for k in range(1, n + 1):
+        t = k / samples
+        done, on = min(t, 1.0), max(t - 1.0, 0.0) * length
+        body = Pose2D(done * walk.x + on * math.cos(walk.theta), done * walk.y + on * math.sin(walk.theta),
+                      done * walk.theta)
+        local = body.inverse().transform_points(np.asarray(points, dtype=float).reshape(-1, 2))
+        if np.any(np.abs(local[:, 1]) <= BODY["half_width_m"]):
+            return False
+    return True
+
+
+@given(st.lists(st.tuples(st.floats(-0.3, 0.8), _side), min_size=1, max_size=4),
+       st.floats(0.05, 0.25), st.floats(-0.05, 0.05), st.floats(-0.4, 0.4), st.floats(0.0, 0.3))
+def test_keep_clear_shift_keeps_clear_on_turning_walks(points, forward, sideways, turn, horizon):
+    from hypothesis import assume
+
+    walk = Pose2D(forward, sideways, turn)
+    assume(_never_in_the_corridor(walk, points, horizon))
+    kc = keep_clear_shift(Pose2D(0, 0, 0), walk, points, max_shift_m=0.15, horizon_m=horizon, **BODY)
+    got = _body_clearance(walk, kc.shift_m, points, horizon_m=horizon)
+    if kc.margin_m >= 0:
+        assert got >= 0.3 - 1e-9
+        if kc.shift_m != 0.0:
+            less = kc.shift_m - math.copysign(1e-6, kc.shift_m)
+            assert _body_clearance(walk, less, points, horizon_m=horizon) < 0.3
+    else:
+        # No shift keeps clear everywhere: what is reported is what the shifted walk leaves.
+        assert got == pytest.approx(0.3 + kc.margin_m, abs=1e-9)
