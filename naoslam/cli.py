@@ -297,7 +297,7 @@ def _cmd_sweep(args) -> int:
         res = sweep(args.runs, worlds=args.worlds, controllers=controllers, workers=args.workers,
                     backend=args.backend, out=args.out, ray_address=args.ray_address,
                     progress=ProgressBar(sys.stderr), veer_sigma=args.veer, profile=_load_profile(args.profile),
-                    continuous=args.continuous)
+                    continuous=args.continuous, first_seed=args.first_seed)
     except (BackendUnavailable, ValueError, FileNotFoundError) as e:
         raise UsageError(str(e)) from None
     print(res.table_md.read_text() if hasattr(res.table_md, "read_text") else res.table_md)
@@ -360,6 +360,7 @@ def _add_experiment_commands(sub) -> None:
 
     s = sub.add_parser("sweep", help="Monte Carlo over seeds, worlds and controllers")
     s.add_argument("--runs", type=int, required=True)
+    s.add_argument("--first-seed", type=int, default=0, metavar="N", help="seeds N .. N+runs-1 (default 0)")
     s.add_argument("--worlds", nargs="+", default=["two-landmarks"])
     s.add_argument("--controllers", default=",".join(CONTROLLERS))
     s.add_argument("--workers", type=int)

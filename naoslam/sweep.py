@@ -21,8 +21,8 @@ pure task function runs on both backends:
     installed, and each run's files are written on the node that ran it;
     the summaries come back to the driver.
 
-Seeds are ``0 .. runs-1`` for every (world, controller): PI^α, PI and open
-loop are driven through the same emulator noise draws seed by seed, so
+Seeds are ``first_seed .. first_seed+runs-1`` (from 0 by default) for every
+(world, controller): PI^α, PI and open loop are driven through the same emulator noise draws seed by seed, so
 their differences are a paired comparison, not one of luck.
 
 Outputs, in ``out``:
@@ -209,8 +209,9 @@ def _dir_name(name: str) -> str:
 
 
 def make_tasks(runs: int, worlds: Sequence, controllers: Sequence[str], out, veer_sigma: float = 0.0,
-               profile=None, continuous: bool = False) -> list[SweepTask]:
-    """The sweep's tasks: seeds ``0 .. runs-1`` for every world and controller, in that nesting order.
+               profile=None, continuous: bool = False, first_seed: int = 0) -> list[SweepTask]:
+    """The sweep's tasks: seeds ``first_seed .. first_seed+runs-1`` for every world and controller, in that
+    nesting order.
 
     Parameters
     ----------
@@ -251,6 +252,8 @@ def make_tasks(runs: int, worlds: Sequence, controllers: Sequence[str], out, vee
         raise ValueError(f"out must be a path, got {type(out).__name__}")
     if not isinstance(continuous, bool):
         raise ValueError(f"continuous must be a bool, got {continuous!r}")
+    if isinstance(first_seed, bool) or not isinstance(first_seed, (int, np.integer)) or first_seed < 0:
+        raise ValueError(f"first_seed must be a non-negative integer, got {first_seed!r}")
     loaded = []
     for i, w in enumerate(worlds):
         if not isinstance(w, (str, os.PathLike, World)):
@@ -262,7 +265,8 @@ def make_tasks(runs: int, worlds: Sequence, controllers: Sequence[str], out, vee
     out = Path(out)
     return [SweepTask(world=w, controller=c, seed=s, out=str(out / d / c / f"seed-{s}"), veer_sigma=veer_sigma,
                       profile=profile, continuous=continuous)
-            for w, d in zip(loaded, dirs) for c in controllers for s in range(int(runs))]
+            for w, d in zip(loaded, dirs) for c in controllers
+            for s in range(int(first_seed), int(first_seed) + int(runs))]
 
 
 def failed_summary(task: SweepTask, error: str) -> dict:
@@ -642,13 +646,13 @@ class ProgressBar:
 def sweep(runs: int, *, worlds: Sequence = ("two-landmarks",), controllers: Sequence[str] = CONTROLLERS,
           workers: int | None = None, backend: str = "local", out="results/sweep", ray_address: str | None = None,
           progress: Progress | None = None, veer_sigma: float = 0.0, profile=None,
-          continuous: bool = False) -> SweepResult:
+          continuous: bool = False, first_seed: int = 0) -> SweepResult:
     """Run a Monte Carlo sweep and write ``sweep.json``, ``table.csv``, ``table.md`` and ``boxplot.png``.
 
     Parameters
     ----------
     runs : int
-        Seeds ``0 .. runs-1`` for every world and controller (the same seeds
+        Seeds ``first_seed .. first_seed+runs-1`` for every world and controller (the same seeds
         for every controller: a paired comparison).
     worlds : sequence of str, path or World
         Shipped world names (see :func:`naoslam.world.shipped_worlds`), world files or loaded worlds.
@@ -672,6 +676,8 @@ def sweep(runs: int, *, worlds: Sequence = ("two-landmarks",), controllers: Sequ
         The landmark to recognise; None: the paper's green.
     continuous : bool
         Every run observes while walking (``RunConfig.continuous``).
+    first_seed : int
+        The first seed (to extend an earlier sweep with new seeds).
 
     Returns
     -------
@@ -699,7 +705,7 @@ def sweep(runs: int, *, worlds: Sequence = ("two-landmarks",), controllers: Sequ
     if backend == "ray":
         _import_ray()  # fail before any run, not after
     out = Path(out)
-    tasks = make_tasks(runs, worlds, controllers, out, veer_sigma, profile, continuous)
+    tasks = make_tasks(runs, worlds, controllers, out, veer_sigma, profile, continuous, first_seed)
     out.mkdir(parents=True, exist_ok=True)
     results: list[dict | None] = [None] * len(tasks)
     done = 0
@@ -719,7 +725,7 @@ def sweep(runs: int, *, worlds: Sequence = ("two-landmarks",), controllers: Sequ
             "runs": int(runs),
             "worlds": list(dict.fromkeys(t.world.name for t in tasks)),
             "controllers": list(dict.fromkeys(t.controller for t in tasks)),
-            "seeds": list(range(int(runs))),
+            "seeds": list(dict.fromkeys(t.seed for t in tasks)),
             "backend": backend,
             "summaries": [r for r in results if r is not None],
         })

@@ -248,6 +248,15 @@ def test_run_task_passes_the_run_options_on(tmp_path, monkeypatch):
         sw.make_tasks(1, [WORLD], ["pi"], tmp_path, continuous="yes")
 
 
+def test_make_tasks_from_a_first_seed(tmp_path):
+    tasks = sw.make_tasks(2, [WORLD], ["pi"], tmp_path, first_seed=50)
+    assert [t.seed for t in tasks] == [50, 51]
+    assert tasks[1].out == str(tmp_path / WORLD / "pi" / "seed-51")
+    for bad in (-1, 1.5, True):
+        with pytest.raises(ValueError, match="first_seed"):
+            sw.make_tasks(1, [WORLD], ["pi"], tmp_path, first_seed=bad)
+
+
 def test_run_task_records_a_failed_run(tmp_path, monkeypatch):
     task = sw.make_tasks(1, [WORLD], ["pi"], tmp_path)[0]
 
