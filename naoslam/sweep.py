@@ -22,8 +22,9 @@ pure task function runs on both backends:
     the summaries come back to the driver.
 
 Seeds are ``first_seed .. first_seed+runs-1`` (from 0 by default) for every
-(world, controller): PI^α, PI and open loop are driven through the same emulator noise draws seed by seed, so
-their differences are a paired comparison, not one of luck.
+(world, controller): PI^α, PI and open loop are driven through the same
+emulator noise draws seed by seed, so their differences are a paired
+comparison, not one of luck.
 
 Outputs, in ``out``:
 
