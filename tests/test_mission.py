@@ -162,10 +162,8 @@ def test_keep_clear_rejects_bad_parameters():
 _side = st.floats(0.17, 0.9) | st.floats(-0.9, -0.17)
 
 
-@given(st.lists(st.tuples(st.floats(-0.3, 0.8), _side), min_size=1, max_size=6),
-       st.floats(0.02, 0.25), st.floats(0.0, 0.3))
-def test_keep_clear_shift_is_the_least_that_keeps_clear(points, length, horizon):
-    walk = Pose2D(length, 0.0, 0.0)
+def _check_least_shift(walk: Pose2D, points, horizon: float):
+    """The shift keeps clear and no smaller one does; or, none keeping clear, its margin is what it leaves."""
     kc = keep_clear_shift(Pose2D(0, 0, 0), walk, points, max_shift_m=0.15, horizon_m=horizon, **BODY)
     assert abs(kc.shift_m) <= 0.15 + 1e-12
     got = _body_clearance(walk, kc.shift_m, points, horizon_m=horizon)
@@ -177,6 +175,14 @@ def test_keep_clear_shift_is_the_least_that_keeps_clear(points, length, horizon)
             assert _body_clearance(walk, less, points, horizon_m=horizon) < 0.3
     else:
         assert got == pytest.approx(0.3 + kc.margin_m, abs=1e-9)
+    return kc
+
+
+@given(st.lists(st.tuples(st.floats(-0.3, 0.8), _side), min_size=1, max_size=6),
+       st.floats(0.02, 0.25), st.floats(0.0, 0.3))
+def test_keep_clear_shift_is_the_least_that_keeps_clear(points, length, horizon):
+    walk = Pose2D(length, 0.0, 0.0)
+    kc = _check_least_shift(walk, points, horizon)
     mirrored = keep_clear_shift(Pose2D(0, 0, 0), walk, [(x, -y) for x, y in points], max_shift_m=0.15,
                                 horizon_m=horizon, **BODY)
     if kc.margin_m >= 0:
@@ -234,13 +240,4 @@ def test_keep_clear_shift_keeps_clear_on_turning_walks(points, forward, sideways
 
     walk = Pose2D(forward, sideways, turn)
     assume(_never_in_the_corridor(walk, points, horizon))
-    kc = keep_clear_shift(Pose2D(0, 0, 0), walk, points, max_shift_m=0.15, horizon_m=horizon, **BODY)
-    got = _body_clearance(walk, kc.shift_m, points, horizon_m=horizon)
-    if kc.margin_m >= 0:
-        assert got >= 0.3 - 1e-9
-        if kc.shift_m != 0.0:
-            less = kc.shift_m - math.copysign(1e-6, kc.shift_m)
-            assert _body_clearance(walk, less, points, horizon_m=horizon) < 0.3
-    else:
-        # No shift keeps clear everywhere: what is reported is what the shifted walk leaves.
-        assert got == pytest.approx(0.3 + kc.margin_m, abs=1e-9)
+    _check_least_shift(walk, points, horizon)
