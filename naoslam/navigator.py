@@ -552,14 +552,14 @@ class Navigator:
                               body_front_m=p.body_front_m, body_back_m=p.body_back_m,
                               clearance_m=p.safety_distance_m, max_shift_m=p.max_keep_clear_m,
                               horizon_m=p.segment_m)
-        if kc.shift_m == 0.0:
-            return cmd, 0.0
         if kc.margin_m < 0:
             # Once a run at WARNING: a gate narrower than the clearance says so at every segment through it.
             level = logging.INFO if self._warned_narrow else logging.WARNING
             self._warned_narrow = True
             _log.log(level, "no sideways shift within %.2f m keeps %.2f m beside the body; best leaves %.3f m less",
                      p.max_keep_clear_m, p.safety_distance_m, -kc.margin_m)
+        if kc.shift_m == 0.0:
+            return cmd, 0.0
         return Pose2D(cmd.x, cmd.y + kc.shift_m, cmd.theta), kc.shift_m
 
     def _obstacle_points(self) -> np.ndarray:
