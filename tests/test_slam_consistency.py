@@ -53,9 +53,13 @@ def one_run(seed: int, lms: np.ndarray) -> np.ndarray:
 def test_average_pose_nees_stays_inside_the_95_percent_bounds():
     # The fraction of steps inside the bounds is itself random, and strongly
     # correlated in time (map errors persist), so even a consistent filter
-    # misses 90 % for some sets of 50 runs: 12 of 12 independent sets passed
-    # when this was written (600 runs, overall average NEES 2.96), and one
-    # other set did not (0.82). The seeds are pinned: the check is exact.
+    # misses 90 % for some sets of 50 runs. Measured over 40 independent sets:
+    # this filter's fraction has median 0.985, 5th percentile 0.85, and 3 sets
+    # under 0.90 (mean NEES 3.04 for 3 dof); an exactly consistent linear
+    # Kalman filter on the same geometry (heading known, landmarks seen as
+    # relative positions) has median 0.985, 5th percentile 0.76, and 6 sets
+    # under 0.90. The spread is the test's, not the filter's: the seeds are
+    # pinned, so the check is exact.
     lms = landmarks()
     nees = np.array([one_run(seed, lms) for seed in range(SEED, SEED + RUNS)])
     anees = nees.mean(axis=0)
