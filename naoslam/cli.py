@@ -224,7 +224,7 @@ def _cmd_run(args) -> int:
     cfg = RunConfig(world=world, robot=args.robot, seed=args.seed, controller=args.controller,
                     out=Path(args.out or f"results/{world.name}"), gui=args.gui, nao_url=args.nao_url,
                     laser_port=args.laser_port, continuous=args.continuous, veer_sigma=args.veer,
-                    profile=_load_profile(args.profile))
+                    profile=_load_profile(args.profile), keep_clear=not args.no_keep_clear)
     try:
         summary = run(cfg, progress=None if args.quiet else _progress_line)
     except KeyboardInterrupt:
@@ -297,7 +297,7 @@ def _cmd_sweep(args) -> int:
         res = sweep(args.runs, worlds=args.worlds, controllers=controllers, workers=args.workers,
                     backend=args.backend, out=args.out, ray_address=args.ray_address,
                     progress=ProgressBar(sys.stderr), veer_sigma=args.veer, profile=_load_profile(args.profile),
-                    continuous=args.continuous, first_seed=args.first_seed)
+                    continuous=args.continuous, first_seed=args.first_seed, keep_clear=not args.no_keep_clear)
     except (BackendUnavailable, ValueError, FileNotFoundError) as e:
         raise UsageError(str(e)) from None
     print(res.table_md.read_text() if hasattr(res.table_md, "read_text") else res.table_md)
@@ -338,6 +338,8 @@ def _add_experiment_commands(sub) -> None:
     r.add_argument("--veer", type=float, default=0.0, metavar="SIGMA",
                    help="emulator: spread of a per-robot veer [rad per step], drawn per seed (default 0)")
     r.add_argument("--profile", metavar="P", help="landmark profile TOML (default: the paper's green)")
+    r.add_argument("--no-keep-clear", action="store_true",
+                   help="only the paper's safety rule (stop for an object ahead), not the sideways one")
     r.add_argument("--quiet", action="store_true", help="no progress line")
     r.set_defaults(func=_cmd_run)
 
@@ -370,6 +372,7 @@ def _add_experiment_commands(sub) -> None:
                    help="emulator: spread of a per-robot veer [rad per step], drawn per seed (default 0)")
     s.add_argument("--profile", metavar="P", help="landmark profile TOML (default: the paper's green)")
     s.add_argument("--continuous", action="store_true", help="every run observes while walking (see run --continuous)")
+    s.add_argument("--no-keep-clear", action="store_true", help="every run without the sideways safety rule (see run)")
     s.add_argument("--out", default="results/sweep")
     s.set_defaults(func=_cmd_sweep)
 

@@ -79,6 +79,9 @@ class RunConfig:
         None: defaults, with the world's mission and safety distance.
     continuous : bool
         Observe while walking (the navigator's continuous mode, beyond the paper).
+    keep_clear : bool
+        The navigator's sideways safety rule (``NavigatorParams.keep_clear``, beyond
+        the issue); False leaves the paper's rule alone: stop for an object ahead.
     veer_sigma : float
         Emulator only: the spread of a per-robot veer [rad per step] drawn once
         per seed (``emulator.walking.StepNoise.veer_sigma``); 0, the default, none.
@@ -101,6 +104,7 @@ class RunConfig:
                                      bearing_min_rad=-2.0 * math.pi / 3, bearing_max_rad=2.0 * math.pi / 3)
     navigator: NavigatorParams | None = None
     continuous: bool = False
+    keep_clear: bool = True
     veer_sigma: float = 0.0
     profile: object = None
 
@@ -176,6 +180,7 @@ def summarize(result: NavigationResult, cfg: RunConfig, world: World, world_T_ma
         "robot": cfg.robot,
         "controller": cfg.controller,
         "mode": "continuous" if cfg.continuous else "segments",
+        "keep_clear": bool(cfg.navigator.keep_clear if cfg.navigator is not None else cfg.keep_clear),
         "veer_sigma": cfg.veer_sigma if cfg.robot == "emulator" else None,
         "seed": cfg.seed,
         "reached_goal": bool(result.reached_goal),
@@ -278,7 +283,7 @@ def run(cfg: RunConfig, *, progress: Callable[[CycleRecord], None] | None = None
     out.mkdir(parents=True, exist_ok=True)
     nav_params = cfg.navigator or NavigatorParams(mission=world.mission.kind,
                                                   safety_distance_m=world.mission.safety_distance,
-                                                  continuous=cfg.continuous)
+                                                  continuous=cfg.continuous, keep_clear=cfg.keep_clear)
     laser = cfg.perception_laser_params()
     wall0 = time.perf_counter()
     result = NavigationResult()

@@ -140,8 +140,8 @@ BOX_FIELDS = {
 #: Summary keys every run has; a run that produced no summary gets them all, as None.
 _SUMMARY_KEYS = (
     "world", "robot", "controller", "seed", "reached_goal", "stop_reason", "error", "collisions", "segments",
-    "looks", "laser_queries", "keep_clear_shifts", "robot_time_s", "wall_time_s", "landmarks_mapped", "min_clearance_m",
-    "landmarks_true", "landmark_errors_m", "non_landmarks_mapped", "final_pose_error_m",
+    "looks", "laser_queries", "keep_clear_shifts", "robot_time_s", "wall_time_s", "landmarks_mapped",
+    "min_clearance_m", "landmarks_true", "landmark_errors_m", "non_landmarks_mapped", "final_pose_error_m",
     "path_rms_deviation_m", "table6",
 )
 
@@ -169,6 +169,8 @@ class SweepTask:
         The landmark to recognise (sent whole, like the world); None: the paper's green.
     continuous : bool
         Observe while walking (``RunConfig.continuous``).
+    keep_clear : bool
+        The sideways safety rule (``RunConfig.keep_clear``).
     """
 
     world: World
@@ -178,6 +180,7 @@ class SweepTask:
     veer_sigma: float = 0.0
     profile: object = None
     continuous: bool = False
+    keep_clear: bool = True
 
     @property
     def label(self) -> str:
@@ -210,7 +213,8 @@ def _dir_name(name: str) -> str:
 
 
 def make_tasks(runs: int, worlds: Sequence, controllers: Sequence[str], out, veer_sigma: float = 0.0,
-               profile=None, continuous: bool = False, first_seed: int = 0) -> list[SweepTask]:
+               profile=None, continuous: bool = False, first_seed: int = 0,
+               keep_clear: bool = True) -> list[SweepTask]:
     """The sweep's tasks: seeds ``first_seed .. first_seed+runs-1`` for every world and controller, in that
     nesting order.
 
@@ -251,8 +255,9 @@ def make_tasks(runs: int, worlds: Sequence, controllers: Sequence[str], out, vee
         raise ValueError(f"controllers must not repeat, got {controllers!r}")
     if not isinstance(out, (str, os.PathLike)):
         raise ValueError(f"out must be a path, got {type(out).__name__}")
-    if not isinstance(continuous, bool):
-        raise ValueError(f"continuous must be a bool, got {continuous!r}")
+    for name, flag in (("continuous", continuous), ("keep_clear", keep_clear)):
+        if not isinstance(flag, bool):
+            raise ValueError(f"{name} must be a bool, got {flag!r}")
     if isinstance(first_seed, bool) or not isinstance(first_seed, (int, np.integer)) or first_seed < 0:
         raise ValueError(f"first_seed must be a non-negative integer, got {first_seed!r}")
     loaded = []
@@ -265,7 +270,7 @@ def make_tasks(runs: int, worlds: Sequence, controllers: Sequence[str], out, vee
         raise ValueError(f"worlds must have distinct names, got {[w.name for w in loaded]!r}")
     out = Path(out)
     return [SweepTask(world=w, controller=c, seed=s, out=str(out / d / c / f"seed-{s}"), veer_sigma=veer_sigma,
-                      profile=profile, continuous=continuous)
+                      profile=profile, continuous=continuous, keep_clear=keep_clear)
             for w, d in zip(loaded, dirs) for c in controllers
             for s in range(int(first_seed), int(first_seed) + int(runs))]
 
@@ -288,7 +293,8 @@ def run_task(task: SweepTask) -> dict:
     """
     try:
         summary = run(RunConfig(world=task.world, controller=task.controller, seed=task.seed, out=Path(task.out),
-                                veer_sigma=task.veer_sigma, profile=task.profile, continuous=task.continuous))
+                                veer_sigma=task.veer_sigma, profile=task.profile, continuous=task.continuous,
+                                keep_clear=task.keep_clear))
     except Exception as exc:  # noqa: BLE001 - a sweep records a failed run and goes on
         error = f"{type(exc).__name__}: {exc}"
         _log.warning("run %s failed: %s", task.label, error)
@@ -647,7 +653,7 @@ class ProgressBar:
 def sweep(runs: int, *, worlds: Sequence = ("two-landmarks",), controllers: Sequence[str] = CONTROLLERS,
           workers: int | None = None, backend: str = "local", out="results/sweep", ray_address: str | None = None,
           progress: Progress | None = None, veer_sigma: float = 0.0, profile=None,
-          continuous: bool = False, first_seed: int = 0) -> SweepResult:
+          continuous: bool = False, first_seed: int = 0, keep_clear: bool = True) -> SweepResult:
     """Run a Monte Carlo sweep and write ``sweep.json``, ``table.csv``, ``table.md`` and ``boxplot.png``.
 
     Parameters
@@ -679,6 +685,8 @@ def sweep(runs: int, *, worlds: Sequence = ("two-landmarks",), controllers: Sequ
         Every run observes while walking (``RunConfig.continuous``).
     first_seed : int
         The first seed (to extend an earlier sweep with new seeds).
+    keep_clear : bool
+        Every run with the sideways safety rule (``RunConfig.keep_clear``); False: the paper's rule alone.
 
     Returns
     -------
@@ -706,7 +714,7 @@ def sweep(runs: int, *, worlds: Sequence = ("two-landmarks",), controllers: Sequ
     if backend == "ray":
         _import_ray()  # fail before any run, not after
     out = Path(out)
-    tasks = make_tasks(runs, worlds, controllers, out, veer_sigma, profile, continuous, first_seed)
+    tasks = make_tasks(runs, worlds, controllers, out, veer_sigma, profile, continuous, first_seed, keep_clear)
     out.mkdir(parents=True, exist_ok=True)
     results: list[dict | None] = [None] * len(tasks)
     done = 0

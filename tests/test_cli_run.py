@@ -93,6 +93,21 @@ def test_run_continuous_observes_while_walking(tmp_path):
     assert any(r["kind"] == "observe" for r in read_log(out / "log.jsonl"))
 
 
+def test_run_without_the_sideways_safety_rule(tmp_path):
+    # Seed 23, open loop: the veer that brought the body 0.226 m from the gate's right landmark before the
+    # sideways rule existed (the paper's rule alone), and the rule keeping the safety distance.
+    runs = {}
+    for flag in ([], ["--no-keep-clear"]):
+        out = tmp_path / ("paper" if flag else "default")
+        res = naoslam("run", "--controller", "none", "--seed", "23", "--quiet", "--out", str(out), *flag)
+        assert res.returncode == 0, res.stderr
+        runs[bool(flag)] = json.loads((out / "summary.json").read_text())
+    assert runs[False]["keep_clear"] and runs[False]["keep_clear_shifts"] > 0
+    assert runs[False]["min_clearance_m"] >= 0.28
+    assert not runs[True]["keep_clear"] and runs[True]["keep_clear_shifts"] == 0
+    assert runs[True]["min_clearance_m"] < 0.28
+
+
 def test_run_with_an_explicit_profile(tmp_path):
     from importlib.resources import files
 

@@ -240,10 +240,12 @@ def test_ray_backend_without_ray_is_a_clear_error(tmp_path, monkeypatch):
 def test_run_task_passes_the_run_options_on(tmp_path, monkeypatch):
     seen = []
     monkeypatch.setattr(sw, "run", lambda cfg: seen.append(cfg) or {"seed": cfg.seed})
-    (task,) = sw.make_tasks(1, [WORLD], ["pi"], tmp_path, veer_sigma=0.002, continuous=True)
+    (task,) = sw.make_tasks(1, [WORLD], ["pi"], tmp_path, veer_sigma=0.002, continuous=True, keep_clear=False)
     sw.run_task(task)
     (cfg,) = seen
-    assert (cfg.controller, cfg.seed, cfg.veer_sigma, cfg.continuous) == ("pi", 0, 0.002, True)
+    assert (cfg.controller, cfg.seed, cfg.veer_sigma, cfg.continuous, cfg.keep_clear) == ("pi", 0, 0.002, True, False)
+    with pytest.raises(ValueError, match="keep_clear"):
+        sw.make_tasks(1, [WORLD], ["pi"], tmp_path, keep_clear=1)
     with pytest.raises(ValueError, match="continuous"):
         sw.make_tasks(1, [WORLD], ["pi"], tmp_path, continuous="yes")
 
