@@ -34,7 +34,7 @@ def _figure(size=(7.0, 6.0)):
 
 def plot_trajectory(path, *, est_poses, est_covs=None, reference=None, laser_points=None,
                     landmarks_est=None, landmarks_true=None, obstacles_true=None, true_path=None,
-                    title: str = "") -> Path:
+                    shifted=None, title: str = "") -> Path:
     """Draw a run's map and trajectory to `path` (PNG).
 
     Parameters
@@ -53,6 +53,8 @@ def plot_trajectory(path, *, est_poses, est_covs=None, reference=None, laser_poi
         True landmark positions (stars) and non-landmark objects (grey squares), emulator only.
     true_path : (n, 2) array, optional
         The true path, emulator only: thin green line.
+    shifted : (k, 2) array, optional
+        Ends of the walks the sideways safety rule shifted (EKF positions): red triangles.
     """
     from matplotlib.patches import Ellipse
 
@@ -74,6 +76,9 @@ def plot_trajectory(path, *, est_poses, est_covs=None, reference=None, laser_poi
         for pose, cov in zip(est, np.asarray(est_covs, dtype=float).reshape(-1, 3, 3)):
             w, h, a = covariance_ellipse(cov[:2, :2])
             ax.add_patch(Ellipse(pose[:2], w, h, angle=a, fill=False, ec="tab:blue", lw=0.6, alpha=0.7))
+    if shifted is not None and len(shifted):
+        sh = np.asarray(shifted, dtype=float).reshape(-1, 2)
+        ax.plot(sh[:, 0], sh[:, 1], "^", color="tab:red", ms=7, label="walk shifted by the safety rule")
     if laser_points is not None and len(laser_points):
         lp = np.asarray(laser_points, dtype=float).reshape(-1, 2)
         ax.plot(lp[:, 0], lp[:, 1], "+", color="black", ms=4, label="laser returns")

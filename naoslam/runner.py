@@ -266,6 +266,7 @@ def _plot(out: Path, result: NavigationResult, world: World, world_T_map: Pose2D
         reference=result.path.as_segment() if result.path is not None else None,
         laser_points=result.laser_points_map,
         landmarks_est=result.landmarks,
+        shifted=[[r.ekf_pose.x, r.ekf_pose.y] for r in recs if r.keep_clear_m != 0.0],
         title=f"{world.name}: {result.stop_reason}, {result.segments} segments",
         **kw,
     )

@@ -20,3 +20,7 @@ def test_plot_trajectory_writes_png(tmp_path):
     )
     data = out.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
+    # The walks the safety rule shifted are marked.
+    marked = plot_trajectory(tmp_path / "s.png", est_poses=poses, shifted=[[0.4, 0.0]])
+    plain = plot_trajectory(tmp_path / "p.png", est_poses=poses)
+    assert marked.read_bytes() != plain.read_bytes()
