@@ -202,6 +202,9 @@ class NavigatorParams:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+        for name in ("keep_clear", "continuous", "track_landmarks"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be a bool, got {getattr(self, name)!r}")
         if not (isinstance(self.steps_per_segment, int) and self.steps_per_segment >= 1):
             raise ValueError(f"steps_per_segment must be an integer >= 1, got {self.steps_per_segment!r}")
         if not (isinstance(self.max_segments, int) and self.max_segments >= 1):

@@ -358,3 +358,17 @@ def test_a_wall_beside_the_path_is_kept_at_the_safety_distance(controller):
     # toward the path, the safety rule back; no runaway either way.
     y = [r.true_pose.y for r in res.records[-5:]]
     assert all(-0.10 < v < -0.06 for v in y)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"mission": "explore"}, "mission"),
+    ({"safety_distance_m": -0.1}, "safety_distance_m"),
+    ({"max_keep_clear_m": math.nan}, "max_keep_clear_m"),
+    ({"obstacle_memory_m": -1.0}, "obstacle_memory_m"),
+    ({"keep_clear": "yes"}, "keep_clear"),
+    ({"continuous": 1}, "continuous"),
+    ({"steps_per_segment": 0}, "steps_per_segment"),
+])
+def test_navigator_params_reject_bad_values(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        NavigatorParams(**kwargs)
