@@ -199,7 +199,7 @@ def keep_clear_shift(pose: Pose2D, walk: Pose2D, points, *, half_width_m: float,
                      horizon_m: float = 0.0, samples: int = 10) -> KeepClear:
     """The smallest sideways shift of a walk that keeps the body `clearance_m` from everything beside it.
 
-    The issue's safety rule (stop when an object is within the safety
+    The paper's safety rule (stop when an object is within the safety
     distance *ahead*, :func:`clearance_ahead`) does not see an object the
     robot is drifting toward sideways while it walks past it: an open-loop
     NAO veering into a landmark of the gate it passes. This is the other

@@ -28,8 +28,8 @@ Safety, the same for every controller (``"none"`` included), from the last
 scan's returns and the mapped landmarks at the EKF pose: before each walk,
 (1) the free distance ahead of the body in the swept corridor must stay
 above the safety distance after the walk: the segment is shortened to stop
-at it, or the run stops with ``stop_reason = "obstacle"`` (the issue's rule);
-(2) beyond the issue, the walk's end is shifted sideways by the least that
+at it, or the run stops with ``stop_reason = "obstacle"`` (the paper's rule);
+(2) beyond the paper, the walk's end is shifted sideways by the least that
 keeps the body the safety distance from every object beside it on the way
 and one segment further (:func:`~naoslam.mission.keep_clear_shift`): rule (1) alone lets a robot
 drifting sideways walk past a landmark closer than the safety distance,
@@ -101,7 +101,7 @@ class NavigatorParams:
     keep_clear : bool
         Shift each walk sideways to keep the safety distance from objects
         beside the body (see the module docstring); False leaves only the
-        issue's rule "stop when an object is within the safety distance ahead".
+        paper's rule "stop when an object is within the safety distance ahead".
     max_keep_clear_m : float
         Largest such shift in one segment [m].
     obstacle_memory_m : float
