@@ -81,7 +81,7 @@ class RunConfig:
         Observe while walking (the navigator's continuous mode, beyond the paper).
     keep_clear : bool
         The navigator's sideways safety rule (``NavigatorParams.keep_clear``, beyond
-        the issue); False leaves the paper's rule alone: stop for an object ahead.
+        the paper); False leaves the paper's rule alone: stop for an object ahead.
     veer_sigma : float
         Emulator only: the spread of a per-robot veer [rad per step] drawn once
         per seed (``emulator.walking.StepNoise.veer_sigma``); 0, the default, none.
