@@ -27,7 +27,7 @@ from scipy.cluster.vq import kmeans2
 from bench import Row, timeit
 from naoslam.laser import LaserParams, extract_clusters, polar_to_points, window_mask
 from naoslam.robot import LaserScan
-from naoslam.testing import urg04lx_geometry
+from naoslam.testing import raycast_discs, urg04lx_geometry
 
 SUITE = "laser"
 
@@ -36,15 +36,7 @@ _PERIOD_S = 0.1  # URG-04LX scan period [s]
 
 def _scene_scan(seed: int = 0) -> LaserScan:
     angles = urg04lx_geometry()
-    dirs = np.column_stack((np.cos(angles), np.sin(angles)))
-    best = np.full(angles.shape, np.inf)
-    discs = [(0.55, 0.55, 0.05), (0.80, -0.35, 0.05), (2.5, 0.3, 0.15)]
-    for x, y, rad in discs:
-        oc = -np.array([x, y])
-        b = dirs @ oc
-        disc = b * b - (oc @ oc - rad * rad)
-        t = -b - np.sqrt(np.where(disc >= 0, disc, np.nan))
-        best = np.where((disc >= 0) & (t > 0) & (t < best), t, best)
+    best = raycast_discs([(0.55, 0.55, 0.05), (0.80, -0.35, 0.05), (2.5, 0.3, 0.15)], angles)
     # a wall 3 m ahead closes the room in front; behind the sensor's sides nothing returns
     wall = np.abs(angles) < 1.2
     best[wall] = np.minimum(best[wall], 3.0 / np.cos(angles[wall]))

@@ -16,7 +16,7 @@ from .robot import (CAMERAS, CameraImage, HeadRobot, LaserScan, NonBlockingRobot
                     check_head_angles, wrap_angle)
 from .validate import real
 
-__all__ = ["check_robot", "ConformanceError", "KinematicRobot", "urg04lx_geometry"]
+__all__ = ["check_robot", "ConformanceError", "KinematicRobot", "urg04lx_geometry", "raycast_discs"]
 
 
 class ConformanceError(AssertionError):
@@ -28,6 +28,32 @@ def urg04lx_geometry():
     step 384 straight ahead, counter-clockwise)."""
     steps = np.arange(44, 726)
     return (steps - 384) * (2.0 * math.pi / 1024.0)
+
+
+def raycast_discs(discs, angles, origin=(0.0, 0.0), heading_rad: float = 0.0) -> np.ndarray:
+    """Exact first hit [m] of each beam on a set of discs, ``inf`` where a beam hits none.
+
+    Parameters
+    ----------
+    discs : iterable of (x, y, radius)
+        Discs in the frame of `origin` [m].
+    angles : (n,) array
+        Beam bearings about `heading_rad` [rad].
+    origin : (x, y)
+        Where the beams start [m].
+    heading_rad : float
+        Direction of bearing 0 [rad].
+    """
+    angles = np.asarray(angles, dtype=float)
+    dirs = np.column_stack((np.cos(angles + heading_rad), np.sin(angles + heading_rad)))
+    best = np.full(angles.shape, np.inf)
+    for x, y, rad in discs:
+        oc = np.asarray(origin, dtype=float) - (x, y)
+        b = dirs @ oc
+        disc = b * b - (oc @ oc - rad * rad)
+        t = -b - np.sqrt(np.where(disc >= 0, disc, np.nan))
+        best = np.where((disc >= 0) & (t > 0) & (t < best), t, best)
+    return best
 
 
 @dataclass(frozen=True)
@@ -240,17 +266,8 @@ class KinematicRobot(NonBlockingRobot, HeadRobot):
     def _raycast(self, angles: np.ndarray) -> np.ndarray:
         laser = self._laser_now()
         origin = self._true.transform_points([[laser.x, laser.y]])[0]
-        heading = self._true.theta + laser.yaw
-        dirs = np.column_stack((np.cos(angles + heading), np.sin(angles + heading)))
-        best = np.full(angles.shape, np.inf)
-        for d in self._discs:
-            oc = origin - (d.x, d.y)
-            b = dirs @ oc
-            c = oc @ oc - d.radius**2
-            disc = b * b - c
-            t = -b - np.sqrt(np.where(disc >= 0, disc, np.nan))
-            hit = (disc >= 0) & (t > 0)
-            best = np.where(hit & (t < best), t, best)
+        best = raycast_discs(((d.x, d.y, d.radius) for d in self._discs), angles, origin,
+                             self._true.theta + laser.yaw)
         best[(best < 0.02) | (best > 5.6)] = np.inf
         return np.where(np.isfinite(best), np.round(best, 3), np.nan)
 

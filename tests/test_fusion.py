@@ -21,7 +21,7 @@ from naoslam.fusion import (
 )
 from naoslam.laser import URG04LX_STEP_RAD, LaserParams, clusters_in_robot_frame, extract_clusters
 from naoslam.robot import LaserScan, Pose3D
-from naoslam.testing import KinematicRobot, urg04lx_geometry
+from naoslam.testing import KinematicRobot, raycast_discs, urg04lx_geometry
 
 
 @dataclass(frozen=True)
@@ -39,14 +39,7 @@ CAM_XY = np.array([0.05, 0.0])  # KinematicRobot's camera; NAO's CameraTop is 5.
 
 
 def raycast(discs, origin=(0.0, 0.0)):
-    dirs = np.column_stack((np.cos(ANGLES), np.sin(ANGLES)))
-    best = np.full(ANGLES.shape, np.inf)
-    for x, y, rad in discs:
-        oc = np.asarray(origin) - (x, y)
-        b = dirs @ oc
-        disc = b * b - (oc @ oc - rad * rad)
-        t = -b - np.sqrt(np.where(disc >= 0, disc, np.nan))
-        best = np.where((disc >= 0) & (t > 0) & (t < best), t, best)
+    best = raycast_discs(discs, ANGLES, origin)
     return np.where(np.isfinite(best), np.round(best, 3), np.nan)
 
 

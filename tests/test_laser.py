@@ -26,7 +26,7 @@ from naoslam.laser import (
     window_mask,
 )
 from naoslam.robot import LaserScan, Pose3D
-from naoslam.testing import KinematicRobot, urg04lx_geometry
+from naoslam.testing import KinematicRobot, raycast_discs, urg04lx_geometry
 
 # Paper Table 4 (two landmarks) and Table 5 (landmark, non-landmark):
 # rows (distance m, angle rad, X m, Y m), as printed.
@@ -135,15 +135,7 @@ ANGLES = urg04lx_geometry()
 
 def raycast(discs, angles=ANGLES):
     """Exact first hit [m] along each beam from the origin, inf where none."""
-    dirs = np.column_stack((np.cos(angles), np.sin(angles)))
-    best = np.full(angles.shape, np.inf)
-    for x, y, rad in discs:
-        oc = -np.array([x, y])
-        b = dirs @ oc
-        disc = b * b - (oc @ oc - rad * rad)
-        t = -b - np.sqrt(np.where(disc >= 0, disc, np.nan))
-        best = np.where((disc >= 0) & (t > 0) & (t < best), t, best)
-    return best
+    return raycast_discs(discs, angles)
 
 
 def make_scan(ranges, sensor_pose=Pose3D()):
