@@ -41,7 +41,7 @@ from scipy.optimize import linear_sum_assignment
 from .laser import (URG04LX_STEP_RAD, Cluster, LaserParams, ScanCoverage, clusters_in_robot_frame, extract_clusters,
                     scan_coverage)
 from .robot import CAMERAS, CameraImage, LaserScan, wrap_angle
-from .validate import real
+from .validate import frozen_array, real
 
 __all__ = [
     "DetectionLike",
@@ -245,12 +245,6 @@ def camera_to_robot(bearing_cam_rad: float, distance_m: float, camera_xy) -> tup
 # matching
 # ---------------------------------------------------------------------------
 
-def _ro(a) -> np.ndarray:
-    a = np.array(a, dtype=float, copy=True)
-    a.setflags(write=False)
-    return a
-
-
 @dataclass(frozen=True, eq=False)
 class Observation:
     """A landmark seen by the camera and ranged by the laser: one EKF update.
@@ -280,7 +274,7 @@ class Observation:
     tolerance_rad: float
 
     def __post_init__(self):
-        object.__setattr__(self, "R", _ro(self.R))
+        object.__setattr__(self, "R", frozen_array(self.R))
 
 
 @dataclass(frozen=True)

@@ -50,7 +50,7 @@ from scipy.optimize import least_squares
 from scipy.spatial.distance import pdist
 
 from .robot import LaserScan, Pose3D, wrap_angle
-from .validate import real
+from .validate import frozen_array, real
 
 __all__ = [
     "LaserParams",
@@ -162,12 +162,6 @@ class LaserParams:
             raise ValueError(f"object_shape must be one of {SHAPES}, got {self.object_shape!r}")
 
 
-def _ro(a, dtype=float) -> np.ndarray:
-    a = np.array(a, dtype=dtype, copy=True)
-    a.setflags(write=False)
-    return a
-
-
 @dataclass(frozen=True, eq=False)
 class Cluster:
     """One object seen by the laser, in `frame` ("sensor": the scan's; "robot").
@@ -218,13 +212,13 @@ class Cluster:
     frame: str = "sensor"
 
     def __post_init__(self):
-        pts = _ro(self.points_xy)
+        pts = frozen_array(self.points_xy)
         if pts.ndim != 2 or pts.shape[1] != 2 or pts.shape[0] == 0 or not np.all(np.isfinite(pts)):
             raise ValueError(f"points_xy must be a finite non-empty (n, 2) array, got shape {pts.shape}")
-        idx = _ro(self.indices, np.int64)
+        idx = frozen_array(self.indices, np.int64)
         if idx.shape != (pts.shape[0],):
             raise ValueError(f"indices must have one entry per point, got shape {idx.shape}")
-        cov = _ro(self.centre_cov)
+        cov = frozen_array(self.centre_cov)
         if cov.shape != (2, 2) or not np.all(np.isfinite(cov)):
             raise ValueError(f"centre_cov must be a finite 2×2 array, got shape {cov.shape}")
         if self.frame not in _FRAMES:

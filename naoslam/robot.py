@@ -27,7 +27,7 @@ from typing import Literal, Protocol, runtime_checkable
 
 import numpy as np
 
-from .validate import real
+from .validate import frozen_array, real
 
 __all__ = [
     "Pose2D",
@@ -57,10 +57,9 @@ def wrap_angle(a):
 
 
 def _frozen_array(name: str, value, dtype, ndim: int) -> np.ndarray:
-    arr = np.array(value, dtype=dtype, copy=True)
+    arr = frozen_array(value, dtype)
     if arr.ndim != ndim:
         raise ValueError(f"{name} must be {ndim}-D, got shape {arr.shape}")
-    arr.setflags(write=False)
     return arr
 
 

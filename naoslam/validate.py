@@ -11,7 +11,7 @@ from dataclasses import fields
 
 import numpy as np
 
-__all__ = ["real", "coerce_fields"]
+__all__ = ["real", "coerce_fields", "frozen_array"]
 
 _NUMBER = (int, float, np.integer, np.floating)
 
@@ -61,3 +61,11 @@ def coerce_fields(params) -> None:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ValueError(f"{f.name} must be a finite number, got {v!r}")
             object.__setattr__(params, f.name, float(v))
+
+
+def frozen_array(value, dtype=np.float64) -> np.ndarray:
+    """A read-only copy of `value` as an array of `dtype`: what a frozen message holds, so that
+    neither its maker nor its reader can change it afterwards."""
+    arr = np.array(value, dtype=dtype, copy=True)
+    arr.setflags(write=False)
+    return arr

@@ -93,6 +93,7 @@ import numpy as np
 
 from .errors import FormatError
 from .robot import CameraImage, Pose3D
+from .validate import frozen_array
 
 __all__ = [
     "DEFAULT_HFOV_RAD",
@@ -165,12 +166,6 @@ def _as_camera_image(image) -> CameraImage:
 # ---------------------------------------------------------------------------
 # Features (Eq. 9, Eq. 10) and shape
 # ---------------------------------------------------------------------------
-def _frozen(a, dtype=np.float64) -> np.ndarray:
-    arr = np.array(a, dtype=dtype, copy=True)
-    arr.setflags(write=False)
-    return arr
-
-
 @dataclass(frozen=True)
 class ColorFeatures:
     """Colour features of a set of pixels in OpenCV 8-bit HSV.
@@ -196,8 +191,8 @@ class ColorFeatures:
     n_pixels: int
 
     def __post_init__(self):
-        object.__setattr__(self, "histogram", _frozen(self.histogram))
-        object.__setattr__(self, "moments", _frozen(self.moments))
+        object.__setattr__(self, "histogram", frozen_array(self.histogram))
+        object.__setattr__(self, "moments", frozen_array(self.moments))
         if self.histogram.ndim != 2 or self.histogram.shape[0] != 3:
             raise ValueError(f"histogram must be (3, bins), got {self.histogram.shape}")
         if self.moments.shape != (3, 3):
@@ -427,23 +422,23 @@ class LandmarkProfile:
         bins = _num("hist_bins", self.hist_bins, 2, 256, integer=True)
         object.__setattr__(self, "hist_bins", bins)
         if self.hist_ref is None:
-            object.__setattr__(self, "hist_ref", _frozen(self._range_histogram()))
+            object.__setattr__(self, "hist_ref", frozen_array(self._range_histogram()))
         hist = _arr("hist_ref", self.hist_ref, (3, bins), 0.0, 1.0)
         sums = hist.sum(axis=1)
         if np.any(np.abs(sums - 1.0) > 1e-3):
             raise _FieldError("hist_ref", self.hist_ref, f"each row must sum to 1, got {np.round(sums, 4).tolist()}")
         object.__setattr__(self, "hist_ref", hist)
         if self.moment_ref is None:
-            object.__setattr__(self, "moment_ref", _frozen(self._range_moments()))
+            object.__setattr__(self, "moment_ref", frozen_array(self._range_moments()))
         object.__setattr__(self, "moment_ref", _arr("moment_ref", self.moment_ref, (3, 3), -256.0, 256.0))
         if self.moment_tol is None:
-            object.__setattr__(self, "moment_tol", _frozen([[10.0, 8.0, 10.0], [50.0, 25.0, 30.0], [70.0, 30.0, 40.0]]))
+            object.__setattr__(self, "moment_tol", frozen_array([[10.0, 8.0, 10.0], [50.0, 25.0, 30.0], [70.0, 30.0, 40.0]]))
         tol = _arr("moment_tol", self.moment_tol, (3, 3), 0.0, 256.0)
         if np.any(tol <= 0):
             raise _FieldError("moment_tol", self.moment_tol, "tolerances must be positive")
         object.__setattr__(self, "moment_tol", tol)
         if self.channel_weights is None:
-            object.__setattr__(self, "channel_weights", _frozen([0.6, 0.25, 0.15]))
+            object.__setattr__(self, "channel_weights", frozen_array([0.6, 0.25, 0.15]))
         w = _arr("channel_weights", self.channel_weights, (3,), 0.0, 1e6)
         if w.sum() <= 0:
             raise _FieldError("channel_weights", self.channel_weights, "must not all be zero")
