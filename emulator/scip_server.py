@@ -38,7 +38,6 @@ import math
 import os
 import select
 import signal
-import struct
 import termios
 import threading
 import time
@@ -85,14 +84,7 @@ _MAX_STEP = 768  # the URG-04LX's last addressable step (ARES 1024 × 3/4)
 def recorded_scan_codes(capture_dir) -> np.ndarray:
     """The 682 codes of the GD scan in the recorded URG-04LX session (``*.logr``)."""
     path = Path(capture_dir) / "example_urg_04lx.logr"
-    data = bytearray()
-    raw = path.read_bytes()
-    i = 0
-    while i + 12 <= len(raw):
-        _, _, n = struct.unpack(">III", raw[i:i + 12])
-        data += raw[i + 12:i + 12 + n]
-        i += 12 + n
-    replies, _ = scip.split_replies(bytes(data))
+    replies, _ = scip.split_replies(b"".join(p for _, p in scip.read_capture(path)))
     for r in replies:
         if r.startswith(b"GD"):
             return np.array(scip.decode_scan(scip.parse_reply(r)).codes)

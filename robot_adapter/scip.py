@@ -31,11 +31,13 @@ from __future__ import annotations
 
 import math
 import re
+import struct
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
-from naoslam.errors import SensorError
+from naoslam.errors import FormatError, SensorError
 
 __all__ = [
     "ScipError",
@@ -67,6 +69,7 @@ __all__ = [
     "unwrap_stamp",
     "status_meaning",
     "parse_command",
+    "read_capture",
 ]
 
 #: Data characters per line of a scan reply.
@@ -620,3 +623,25 @@ def unwrap_stamp(raw_ms: int, previous: int | None) -> int:
     if step >= STAMP_MODULUS // 2:
         step -= STAMP_MODULUS
     return int(previous) + step
+
+
+# --------------------------------------------------------------------------- recorded sessions
+def read_capture(path) -> list[tuple[float, bytes]]:
+    """The records of a serial session logged by flexiport (``*.logr``: what the sensor sent,
+    ``*.logw``: what the host wrote): ``(time [s], bytes)`` each, in order.
+
+    Each record is a 12-byte big-endian header (seconds, microseconds,
+    length) and that many bytes. A record cut short raises
+    :class:`~naoslam.errors.FormatError` naming the file and the offset.
+    """
+    raw = Path(path).read_bytes()
+    out, i = [], 0
+    while i < len(raw):
+        if i + 12 > len(raw):
+            raise FormatError(path, f"byte {i}", None, "truncated record header")
+        sec, usec, n = struct.unpack(">III", raw[i:i + 12])
+        if i + 12 + n > len(raw):
+            raise FormatError(path, f"byte {i}", n, "record longer than the rest of the file")
+        out.append((sec + usec * 1e-6, raw[i + 12:i + 12 + n]))
+        i += 12 + n
+    return out

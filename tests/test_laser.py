@@ -498,14 +498,9 @@ def test_cluster_behind_the_robot_straddles_pi():
 
 def _recorded_scan(shared_data) -> LaserScan:
     """The GD reply of the real URG-04LX session, decoded here (3-character SCIP 2.0 encoding)."""
-    import struct
+    from robot_adapter.scip import read_capture
 
-    raw = (shared_data / "urg-04lx-capture" / "example_urg_04lx.logr").read_bytes()
-    stream, i = b"", 0
-    while i < len(raw):
-        _, _, n = struct.unpack(">III", raw[i:i + 12])
-        stream += raw[i + 12:i + 12 + n]
-        i += 12 + n
+    stream = b"".join(p for _, p in read_capture(shared_data / "urg-04lx-capture" / "example_urg_04lx.logr"))
     start = stream.index(b"GD0044072501\n")
     lines = stream[start:stream.index(b"\n\n", start)].split(b"\n")[3:]  # echo, status, time stamp
     for line in lines:

@@ -15,13 +15,8 @@ CAPTURE = "urg-04lx-capture"
 
 
 def _records(path):
-    raw = path.read_bytes()
-    out, i = [], 0
-    while i < len(raw):
-        sec, usec, n = struct.unpack(">III", raw[i:i + 12])
-        out.append((sec + usec * 1e-6, raw[i + 12:i + 12 + n]))
-        i += 12 + n
-    assert i == len(raw), "trailing bytes in the capture"
+    out = scip.read_capture(path)
+    assert sum(12 + len(p) for _, p in out) == path.stat().st_size, "trailing bytes in the capture"
     return out
 
 
@@ -272,3 +267,17 @@ def test_unwrap_stamp_recovers_monotonic_time(t0, steps):
         true += s
         est = scip.unwrap_stamp(true % scip.STAMP_MODULUS, est)
         assert est == true
+
+
+def test_read_capture_names_a_truncated_record(tmp_path):
+    from naoslam.errors import FormatError
+
+    ok = struct.pack(">III", 1, 500000, 3) + b"VV\n"
+    (tmp_path / "ok.logr").write_bytes(ok)
+    assert scip.read_capture(tmp_path / "ok.logr") == [(1.5, b"VV\n")]
+    (tmp_path / "short.logr").write_bytes(ok + struct.pack(">III", 2, 0, 10) + b"GD")
+    with pytest.raises(FormatError, match=r"short.logr: byte 15 = 10: record longer"):
+        scip.read_capture(tmp_path / "short.logr")
+    (tmp_path / "header.logr").write_bytes(ok + b"\x00\x01")
+    with pytest.raises(FormatError, match="truncated record header"):
+        scip.read_capture(tmp_path / "header.logr")

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import select
-import struct
 import time
 
 import numpy as np
@@ -25,13 +24,8 @@ def codes(shared_data):
 
 @pytest.fixture(scope="module")
 def recorded(shared_data):
-    raw = (shared_data / CAPTURE / "example_urg_04lx.logr").read_bytes()
-    out, i = bytearray(), 0
-    while i < len(raw):
-        n = struct.unpack(">III", raw[i:i + 12])[2]
-        out += raw[i + 12:i + 12 + n]
-        i += 12 + n
-    replies, _ = scip.split_replies(bytes(out))
+    records = scip.read_capture(shared_data / CAPTURE / "example_urg_04lx.logr")
+    replies, _ = scip.split_replies(b"".join(p for _, p in records))
     return {r.split(b"\n", 1)[0]: r + b"\n\n" for r in replies}
 
 

@@ -6,7 +6,6 @@ from __future__ import annotations
 import math
 import os
 import select
-import struct
 import threading
 import time
 
@@ -25,13 +24,7 @@ CAPTURE = "urg-04lx-capture"
 
 # ------------------------------------------------------------------ replay of the real session
 def _payload(path):
-    raw = path.read_bytes()
-    out, i = bytearray(), 0
-    while i < len(raw):
-        n = struct.unpack(">III", raw[i:i + 12])[2]
-        out += raw[i + 12:i + 12 + n]
-        i += 12 + n
-    return bytes(out)
+    return b"".join(p for _, p in scip.read_capture(path))
 
 
 class ReplaySensor:

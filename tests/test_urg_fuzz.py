@@ -3,7 +3,6 @@ crash or hang; the result is a valid scan or a typed error, and a single damaged
 byte never yields a wrong scan."""
 from __future__ import annotations
 
-import struct
 import time
 
 import numpy as np
@@ -20,13 +19,8 @@ CAPTURE = "urg-04lx-capture"
 
 
 def _recorded_gd(capture_dir) -> bytes:
-    raw = (capture_dir / "example_urg_04lx.logr").read_bytes()
-    out, i = bytearray(), 0
-    while i < len(raw):
-        n = struct.unpack(">III", raw[i:i + 12])[2]
-        out += raw[i + 12:i + 12 + n]
-        i += 12 + n
-    replies, _ = scip.split_replies(bytes(out))
+    records = scip.read_capture(capture_dir / "example_urg_04lx.logr")
+    replies, _ = scip.split_replies(b"".join(p for _, p in records))
     return [r for r in replies if r.startswith(b"GD")][0] + b"\n\n"
 
 
