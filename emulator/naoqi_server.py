@@ -64,7 +64,7 @@ import cv2
 import numpy as np
 import qi
 
-from naoslam.robot import HEAD_YAW_LIMITS, CameraImage, Pose2D, head_pitch_limits
+from naoslam.robot import HEAD_YAW_LIMITS, CameraImage, Pose3D, head_pitch_limits
 
 from .robot import EmulatedRobot
 
@@ -369,7 +369,7 @@ class ALMotion:
             m = b.robot.sensor_pose(_FRAMES[name]).matrix()
             odo = b.robot.getOdometry()
         if space == FRAME_WORLD:
-            m = _planar(odo) @ m
+            m = Pose3D(odo.x, odo.y, yaw=odo.theta).matrix() @ m
         return [float(v) for v in m.reshape(-1)]
 
 
@@ -439,14 +439,6 @@ def _clip_head(yaw: float, pitch: float) -> tuple[float, float]:
     if (y, p) != (yaw, pitch):
         log.warning("head angles (%.4f, %.4f) outside NAOqi's limits: clipped to (%.4f, %.4f)", yaw, pitch, y, p)
     return y, p
-
-
-def _planar(p: Pose2D) -> np.ndarray:
-    c, s = math.cos(p.theta), math.sin(p.theta)
-    m = np.eye(4)
-    m[:2, :2] = ((c, -s), (s, c))
-    m[:2, 3] = (p.x, p.y)
-    return m
 
 
 @qi.multiThreaded()
