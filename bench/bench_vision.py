@@ -418,6 +418,17 @@ def _inside(uv, bbox, slack=2.0):
     return x - slack <= uv[0] <= x + w + slack and y - slack <= uv[1] <= y + h + slack
 
 
+def time_per_frame(rec, samples, clock, repeat: int) -> float:
+    """Best of `repeat` passes of ``rec.detect`` over `samples`: `clock` time per image [s]."""
+    best = math.inf
+    for _ in range(repeat):
+        t0 = clock()
+        for s in samples:
+            rec.detect(s.image)
+        best = min(best, (clock() - t0) / len(samples))
+    return best
+
+
 def evaluate(recognizer, samples: Iterable[LabelledImage]) -> Evaluation:
     """Score `recognizer` (anything with ``detect(image)``) on labelled images from any source."""
     tp = fp = fn = ign = n = 0
@@ -474,19 +485,10 @@ def run(quick: bool = False) -> list[Row]:
         same = sum(a == b for a, b in zip(ev_fast.decisions, ev_ref.decisions)) / len(samples)
         timed = samples[: 4 if quick else 40]
         repeat = 1 if quick else 3
-
-        def per_frame(rec, clock):
-            best = math.inf
-            for _ in range(repeat):
-                t0 = clock()
-                for s in timed:
-                    rec.detect(s.image)
-                best = min(best, (clock() - t0) / len(timed))
-            return best
-
         # CPU time of this thread (OpenCV runs in it with one thread) is what "on one core"
         # means on a shared machine; wall time is shown too.
-        c_fast, c_ref = per_frame(fast, time.thread_time), per_frame(ref, time.thread_time)
+        c_fast = time_per_frame(fast, timed, time.thread_time, repeat)
+        c_ref = time_per_frame(ref, timed, time.thread_time, repeat)
         t_fast = timeit(lambda: [fast.detect(s.image) for s in timed], repeat=repeat) / len(timed)
         t_ref = timeit(lambda: [ref.detect(s.image) for s in timed], repeat=repeat) / len(timed)
     finally:

@@ -35,7 +35,7 @@ from dataclasses import replace
 import numpy as np
 
 from bench import Row
-from bench.bench_vision import LabelledImage, evaluate
+from bench.bench_vision import LabelledImage, evaluate, time_per_frame
 
 SUITE = "vision-emulator"
 
@@ -145,20 +145,10 @@ def run(quick: bool = False) -> list[Row]:
                                           _scored(ev_ref.decisions, samples))) / n
         timed = samples[: 8 if quick else 40]
         repeat = 1 if quick else 3
-
-        def per_frame(rec, clock):
-            best = math.inf
-            for _ in range(repeat):
-                t = clock()
-                for s in timed:
-                    rec.detect(s.image)
-                best = min(best, (clock() - t) / len(timed))
-            return best
-
         # CPU time of this thread (OpenCV runs in it with one thread) is what "on one core"
         # means on a shared machine; wall time is shown too.
-        c_fast, c_ref = per_frame(fast, time.thread_time), per_frame(ref, time.thread_time)
-        w_fast, w_ref = per_frame(fast, time.perf_counter), per_frame(ref, time.perf_counter)
+        c_fast, c_ref = (time_per_frame(r, timed, time.thread_time, repeat) for r in (fast, ref))
+        w_fast, w_ref = (time_per_frame(r, timed, time.perf_counter, repeat) for r in (fast, ref))
     finally:
         cv2.setNumThreads(threads)
     return [
