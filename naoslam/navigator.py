@@ -546,12 +546,12 @@ class Navigator:
         stop = p.safety_distance_m + p.body_front_m + self._radius.get(lid, 0.05)
         return plan_approach(start, lms[lid].mean, stop_distance_m=stop)
 
-    def _keep_clear(self, pose: Pose2D, cmd: Pose2D) -> tuple[Pose2D, float]:
-        """`cmd` shifted sideways to keep the body clear of objects beside it, and the shift [m]."""
+    def _keep_clear(self, pose: Pose2D, cmd: Pose2D, obstacles: np.ndarray) -> tuple[Pose2D, float]:
+        """`cmd` shifted sideways to keep the body clear of `obstacles` (map frame) beside it, and the shift [m]."""
         p = self.params
         if not p.keep_clear:
             return cmd, 0.0
-        kc = keep_clear_shift(pose, cmd, self._obstacle_points(), half_width_m=p.half_width_m,
+        kc = keep_clear_shift(pose, cmd, obstacles, half_width_m=p.half_width_m,
                               body_front_m=p.body_front_m, body_back_m=p.body_back_m,
                               clearance_m=p.safety_distance_m, max_shift_m=p.max_keep_clear_m,
                               horizon_m=p.segment_m)
@@ -619,7 +619,8 @@ class Navigator:
                     result.stop_reason = "max-segments"
                     break
                 advance = min(p.segment_m, remaining)
-                free = clearance_ahead(pose, self._obstacle_points(), half_width_m=p.half_width_m,
+                obstacles = self._obstacle_points()
+                free = clearance_ahead(pose, obstacles, half_width_m=p.half_width_m,
                                        body_front_m=p.body_front_m, look_ahead_m=advance + p.safety_distance_m + 0.5)
                 if free - advance < p.safety_distance_m:
                     advance = free - p.safety_distance_m
@@ -634,7 +635,7 @@ class Navigator:
                 else:
                     u = float(np.clip(self.controller.step(e), -p.max_lateral_m, p.max_lateral_m))
                     cmd = segment_command(pose, path, advance_m=advance, lateral_target_m=e - u)
-                cmd, shift = self._keep_clear(pose, cmd)
+                cmd, shift = self._keep_clear(pose, cmd, obstacles)
                 if shift:
                     result.keep_clear_shifts += 1
                 cycle += 1
