@@ -11,6 +11,7 @@ marginal decisions are re-decided by the reference steps
 """
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from dataclasses import replace
@@ -29,7 +30,7 @@ from .ground import below_horizon, camera_height, floor_exclusion, foot_in_floor
 from .profile import LandmarkProfile, default_profile
 from .recheck import Robustness, maybe_merged, part_robustness, recheck, robustness
 from .segmentation import segment, threshold_hsv, upsample
-from .split import landmark_shaped, part_accepted, split_at_steps, split_vertical
+from .split import landmark_shaped, part_accepted, region_mask, split_at_steps, vertical_parts
 
 __all__ = ["LandmarkRecognizer"]
 
@@ -149,31 +150,25 @@ class LandmarkRecognizer:
         if not d.verdict.is_shape:
             return None, ""
         h, w = hsv.shape[:2]
-        raw = None
-        if margin is not None:
+        x, y, bw, bh = d.bbox
+        region = region_mask(contour, d.bbox)
+
+        @functools.cache
+        def raw() -> np.ndarray:
             # The raw pixels' threshold keeps the thin dark seams (between a ball and the box
             # it sits on) that full-resolution mean-shift keeps and the reduced level blurs away.
-            x, y, bw, bh = d.bbox
-            raw = threshold_hsv(np.ascontiguousarray(hsv[y:y + bh, x:x + bw]), frame.profile)
-            if self.config.median_ksize > 1:
-                raw = cv2.medianBlur(raw, self.config.median_ksize)
+            m = threshold_hsv(np.ascontiguousarray(hsv[y:y + bh, x:x + bw]), frame.profile)
+            return cv2.medianBlur(m, self.config.median_ksize) if self.config.median_ksize > 1 else m
+
         # Ever taller vertical openings: the first that frees a landmark wins.
         for frac in self.config.split_runs:
-            parts = [(p, cv2.moments(p)) for p in split_vertical(contour, d.bbox, frac)]
-            pdets = [(p, self._candidate(p, pm, hsv, frame)) for p, pm in parts if pm["m00"] >= min_area]
+            run = max(3, int(frac * bh))
+            parts = vertical_parts(region, d.bbox, run)
+            pdets = [(p, self._candidate(p, pm, hsv, frame)) for p, pm in ((p, cv2.moments(p)) for p in parts)
+                     if pm["m00"] >= min_area]
             why = ""
             if margin is not None:
-                # The split's own thresholds (the line's length, the bridges the narrow opening
-                # cuts) meet a mask a rim offset wider than the full-resolution one: the split
-                # is marginal when a longer or shorter line, or a thinner region, changes how
-                # many parts have a landmark's shape.
-                run = max(3, int(frac * d.bbox[3]))
-                delta = int(math.ceil(self.config.recheck_rim_px * edge_px))
-                variants = ((run, 0, None), (max(3, run - delta), 0, None), (run + delta, 0, None), (run, 1, None),
-                            (run, 2, None), (run, 0, raw))
-                shaped = {landmark_shaped(split_vertical(contour, d.bbox, frac, r, erode_px=e, within=wm), d.bbox,
-                                          frame.profile, self.config, min_area, w, h) for r, e, wm in variants}
-                if len(shaped) > 1:
+                if self._split_threshold_marginal(region, raw, parts, run, d, hsv, frame, min_area, edge_px):
                     why = "a split threshold"
                 for p, pd in pdets:
                     why = why or part_robustness(p, pd, d, w, h, frame.profile, self.config, margin, edge_px,
@@ -189,6 +184,31 @@ class LandmarkRecognizer:
             if found:
                 return pdets, ""
         return None, ""
+
+    def _split_threshold_marginal(self, region, raw, parts, run: int, d: Detection, hsv, frame: "_Frame",
+                                  min_area, edge_px) -> bool:
+        """Whether the split of `region` (:func:`~naoslam.vision.split.region_mask` of `d`) by a `run` px line
+        into `parts` is marginal; ``raw()`` gives the raw pixels' threshold in `d`'s box.
+
+        The split's own thresholds (the line's length, the bridges the narrow opening cuts) meet a mask a
+        rim offset wider than the full-resolution one: the split is marginal when a longer or shorter line,
+        or a thinner region, or the region restricted to the raw pixels' threshold, changes how many parts
+        have a landmark's shape. The variants are tried until one does (the answer is then known).
+        """
+        h, w = hsv.shape[:2]
+        cfg = self.config
+
+        def shaped(ps) -> int:
+            return landmark_shaped(ps, d.bbox, frame.profile, cfg, min_area, w, h)
+
+        delta = int(math.ceil(cfg.recheck_rim_px * edge_px))
+        variants = (lambda: vertical_parts(region, d.bbox, max(3, run - delta)),
+                    lambda: vertical_parts(region, d.bbox, run + delta),
+                    lambda: vertical_parts(region, d.bbox, run, erode_px=1),
+                    lambda: vertical_parts(region, d.bbox, run, erode_px=2),
+                    lambda: vertical_parts(region, d.bbox, run, within=raw()))
+        n = shaped(parts)
+        return any(shaped(v()) != n for v in variants)
 
     def _step_split(self, contour, d: Detection, hsv, frame: "_Frame", min_area, margin=None, edge_px=1):
         """Parts of a candidate cut at its nested steps (:func:`naoslam.vision.split.split_at_steps`) when one

@@ -16,8 +16,16 @@ from .detection import Verdict, shape_verdict
 from .features import shape_features
 from .profile import LandmarkProfile
 
-__all__ = ["split_vertical", "part_tests", "part_accepted", "landmark_shaped", "column_spans", "step_jumps",
+__all__ = ["region_mask", "split_vertical", "vertical_parts", "part_tests", "part_accepted", "landmark_shaped", "column_spans", "step_jumps",
            "step_cuts", "split_at_steps"]
+
+
+def region_mask(contour: np.ndarray, bbox) -> np.ndarray:
+    """The filled region of `contour` in its bbox: uint8 (h, w), 255 inside (one drawing for every split of it)."""
+    x, y, w, h = bbox
+    m = np.zeros((h, w), np.uint8)
+    cv2.drawContours(m, [contour], -1, 255, thickness=cv2.FILLED, offset=(-x, -y))
+    return m
 
 
 def split_vertical(contour: np.ndarray, bbox, min_run_frac: float = 0.35, run_px: int | None = None,
@@ -35,18 +43,23 @@ def split_vertical(contour: np.ndarray, bbox, min_run_frac: float = 0.35, run_px
     and `within` (a bbox-sized mask) restricts it (to probe how marginal a
     split is, see ``RecognizerConfig.recheck``).
     """
-    x, y, w, h = bbox
-    m = np.zeros((h, w), np.uint8)
-    cv2.drawContours(m, [contour], -1, 255, thickness=cv2.FILLED, offset=(-x, -y))
+    run = max(3, int(min_run_frac * bbox[3]) if run_px is None else int(run_px))
+    return vertical_parts(region_mask(contour, bbox), bbox, run, erode_px, within)
+
+
+def vertical_parts(region: np.ndarray, bbox, run_px: int, erode_px: int = 0,
+                   within: np.ndarray | None = None) -> list[np.ndarray]:
+    """:func:`split_vertical` of a region's filled mask in its `bbox` (:func:`region_mask`, not modified),
+    with an opening line of `run_px` (at least 3) px."""
+    m = region
     if within is not None:
         m = cv2.bitwise_and(m, within)
     if erode_px > 0:
         m = cv2.erode(m, np.ones((2 * erode_px + 1, 2 * erode_px + 1), np.uint8))
-    run = max(3, int(min_run_frac * h) if run_px is None else int(run_px))
-    opened = cv2.morphologyEx(m, cv2.MORPH_OPEN, np.ones((run, 1), np.uint8))
+    opened = cv2.morphologyEx(m, cv2.MORPH_OPEN, np.ones((max(3, int(run_px)), 1), np.uint8))
     # A narrow horizontal opening then cuts the one- or two-pixel bridges the first one leaves.
     opened = cv2.morphologyEx(opened, cv2.MORPH_OPEN, np.ones((1, 5), np.uint8))
-    parts, _ = cv2.findContours(opened, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE, offset=(x, y))
+    parts, _ = cv2.findContours(opened, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE, offset=(bbox[0], bbox[1]))
     return list(parts)
 
 
@@ -92,9 +105,8 @@ def landmark_shaped(parts, region_bbox, p: LandmarkProfile, cfg: RecognizerConfi
 
 def column_spans(contour: np.ndarray, bbox) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The filled region's mask in its bbox, and per column its top and bottom row [px, in the bbox]."""
-    x, y, w, h = bbox
-    m = np.zeros((h, w), np.uint8)
-    cv2.drawContours(m, [contour], -1, 255, thickness=cv2.FILLED, offset=(-x, -y))
+    h = bbox[3]
+    m = region_mask(contour, bbox)
     on = m > 0
     any_on = on.any(axis=0)
     top = np.where(any_on, on.argmax(axis=0), h).astype(np.float64)
