@@ -15,11 +15,12 @@ from ..validate import frozen_array
 if TYPE_CHECKING:
     from .profile import LandmarkProfile
 
-__all__ = ["ColorFeatures", "ShapeFeatures", "color_features", "shape_features", "compare_features", "interior",
-           "CHANNEL_RANGE"]
+__all__ = ["ColorFeatures", "ShapeFeatures", "color_features", "shape_features", "compare_features",
+           "smooth_histogram", "interior", "CHANNEL_RANGE"]
 
 #: Value ranges of OpenCV 8-bit HSV: H in 0..179, S and V in 0..255.
 CHANNEL_RANGE = (180.0, 256.0, 256.0)
+_LEVELS = tuple(int(r) for r in CHANNEL_RANGE)
 
 
 @dataclass(frozen=True)
@@ -59,18 +60,22 @@ class ColorFeatures:
 
 
 @lru_cache(maxsize=64)
-def _level_tables(levels: int, bins: int, shift: int, hue: bool) -> tuple[np.ndarray, np.ndarray]:
-    """(bin of each level, value of each level for the moments) of one channel, read-only.
+def _level_tables(bins: int, shift: int) -> tuple[np.ndarray, np.ndarray]:
+    """(level → bin one-hot (3, 256, bins), value of each level for the moments (3, 256)), read-only.
 
-    The same arrays for every candidate of every frame: built once, not per candidate and channel.
+    Rows H, S, V; hue has 180 levels (its rows past 179 are zero). The same arrays for every
+    candidate of every frame: built once, not per candidate and channel.
     """
-    k = np.arange(levels)
-    idx = (k * bins) // levels
-    # Hue turned so that hue_centre sits at 90: a red blob's moments do not straddle the wrap.
-    val = np.mod(k + shift, 180).astype(np.float64) if hue else k.astype(np.float64)
-    idx.setflags(write=False)
+    onehot = np.zeros((3, 256, bins))
+    val = np.zeros((3, 256))
+    for c, levels in enumerate(_LEVELS):
+        k = np.arange(levels)
+        onehot[c, k, (k * bins) // levels] = 1.0
+        # Hue turned so that hue_centre sits at 90: a red blob's moments do not straddle the wrap.
+        val[c, :levels] = np.mod(k + shift, 180) if c == 0 else k
+    onehot.setflags(write=False)
     val.setflags(write=False)
-    return idx, val
+    return onehot, val
 
 
 def color_features(hsv: np.ndarray, mask: np.ndarray | None = None, bins: int = 16,
@@ -100,23 +105,33 @@ def color_features(hsv: np.ndarray, mask: np.ndarray | None = None, bins: int = 
         mask = (mask != 0).astype(np.uint8) if mask.dtype != np.uint8 else mask
     # Exact per-level counts (cv2.calcHist, fast) give both Eq. 9 (by regrouping
     # the levels into L bins) and Eq. 10 (moments of the level distribution).
-    hist = np.empty((3, bins))
-    mom = np.empty((3, 3))
-    n = 0
+    counts = np.zeros((3, 256))
+    for c, levels in enumerate(_LEVELS):
+        counts[c, :levels] = cv2.calcHist([hsv], [c], mask, [levels], [0, levels]).ravel()
+    n = counts[0].sum()  # every channel counts the same pixels
+    if n == 0:
+        raise ValueError("mask selects no pixel")
     shift = int(round(90.0 - hue_centre))
-    for c in range(3):
-        levels = int(CHANNEL_RANGE[c])
-        counts = cv2.calcHist([hsv], [c], mask, [levels], [0, levels]).ravel().astype(np.float64)
-        n = counts.sum()
-        if n == 0:
-            raise ValueError("mask selects no pixel")
-        idx, val = _level_tables(levels, bins, shift, c == 0)
-        hist[c] = np.bincount(idx, weights=counts, minlength=bins)[:bins] / n
-        mu = counts @ val / n
-        d = val - mu
-        sigma = math.sqrt(max(counts @ d**2 / n, 0.0))
-        skew = float(np.cbrt(counts @ d**3 / n))
-        mom[c] = (np.mod(mu - shift, 180.0) if c == 0 else mu, sigma, skew)
+    onehot, val = _level_tables(bins, shift)
+    # Sums of integer counts (times integer levels) are exact in float64 in any order: the bins
+    # and the means of all channels at once.
+    hist = np.matmul(counts[:, np.newaxis, :], onehot)[:, 0, :] / n
+    mu = (counts * val).sum(axis=1) / n
+    d = val - mu[:, np.newaxis]
+    d2 = d**2
+    # The cube (a pow per element, slow) only where there are pixels: a level without any adds
+    # 0 to the sum below either way.
+    present = counts > 0
+    d3 = np.zeros_like(d)
+    d3[present] = d[present] ** 3
+    # The central moments are rounded sums: one dot product per channel over its own levels.
+    var = np.array([np.dot(counts[c, :k], d2[c, :k]) for c, k in enumerate(_LEVELS)]) / n
+    third = np.array([np.dot(counts[c, :k], d3[c, :k]) for c, k in enumerate(_LEVELS)]) / n
+    mom = np.empty((3, 3))
+    mom[:, 0] = mu
+    mom[0, 0] = np.mod(mu[0] - shift, 180.0)
+    mom[:, 1] = np.sqrt(np.maximum(var, 0.0))
+    mom[:, 2] = np.cbrt(third)
     return ColorFeatures(hist, mom, int(n))
 
 
@@ -163,11 +178,13 @@ def shape_features(contour: np.ndarray, moments: dict | None = None) -> ShapeFea
 
 
 # ---------------------------------------------------------------------------
-def _smooth_hist(h: np.ndarray) -> np.ndarray:
+def smooth_histogram(h: np.ndarray) -> np.ndarray:
+    """The (3, L) Eq. 9 histograms `h` as :func:`compare_features` compares them: each row blurred
+    by one bin (circularly for hue) and normalised to sum 1."""
     # One-bin triangular blur, circular for hue: a hue shift of a few units from
     # lighting must not move all mass across a bin edge and zero the overlap.
     # One padded copy (hue wrapped, saturation and value edge-extended) and one
-    # expression for all channels: a per-candidate cost, called twice a candidate.
+    # expression for all channels: a per-candidate cost.
     p = np.empty((h.shape[0], h.shape[1] + 2), dtype=h.dtype)
     p[:, 1:-1] = h
     p[0, 0], p[0, -1] = h[0, -1], h[0, 0]
@@ -187,8 +204,8 @@ def compare_features(feat: ColorFeatures, profile: "LandmarkProfile") -> tuple[f
     """
     if feat.histogram.shape != profile.hist_ref.shape:
         raise ValueError(f"features have {feat.histogram.shape[1]} bins, the profile {profile.hist_bins}")
-    w = profile.channel_weights / profile.channel_weights.sum()
-    bc = np.sqrt(_smooth_hist(feat.histogram) * _smooth_hist(profile.hist_ref)).sum(axis=1)
+    w, ref = profile.comparison_reference()
+    bc = np.sqrt(smooth_histogram(feat.histogram) * ref).sum(axis=1)
     hist_sim = float(np.clip(w @ bc, 0.0, 1.0))
     diff = feat.moments - profile.moment_ref
     diff[0, 0] = (diff[0, 0] + 90.0) % 180.0 - 90.0
@@ -211,4 +228,3 @@ def interior(mask: np.ndarray) -> np.ndarray:
         if cv2.countNonZero(inner) >= 0.25 * n:
             return inner
     return mask
-

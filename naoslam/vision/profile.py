@@ -19,7 +19,7 @@ import numpy as np
 
 from ..errors import FormatError
 from ..validate import frozen_array
-from .features import CHANNEL_RANGE
+from .features import CHANNEL_RANGE, smooth_histogram
 
 __all__ = ["LandmarkProfile", "default_profile", "FieldError", "check_number", "check_array"]
 
@@ -290,6 +290,24 @@ class LandmarkProfile:
             out.append(f"\n[{sect}]")
             out.extend(f"{k} = {fmt(0.0 if getattr(self, k) is None else getattr(self, k))}" for k in keys)
         return "\n".join(out) + "\n"
+
+    def comparison_reference(self) -> tuple[np.ndarray, np.ndarray]:
+        """(channel weights normalised to sum 1, the reference histogram smoothed as
+        :func:`~naoslam.vision.features.compare_features` compares it), read-only.
+
+        The same for every candidate compared with this profile: computed once and kept (in the
+        instance's ``__dict__``, not a field: eq, repr and replace ignore it; a replaced copy,
+        such as a frame's exposure-adapted profile, computes its own).
+        """
+        ref = self.__dict__.get("_comparison_reference")
+        if ref is None:
+            w = self.channel_weights / self.channel_weights.sum()
+            hist = smooth_histogram(self.hist_ref)
+            w.setflags(write=False)
+            hist.setflags(write=False)
+            ref = (w, hist)
+            object.__setattr__(self, "_comparison_reference", ref)
+        return ref
 
     def __eq__(self, other):
         if not isinstance(other, LandmarkProfile):
