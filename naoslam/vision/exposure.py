@@ -16,7 +16,7 @@ A well-exposed frame (median V ≥ 70 with the defaults) keeps the profile's
 sensor noise alone gives a hue. The S threshold stays (hue is only defined
 with colour), so a dark grey floor stays out; a dark green floor is the floor
 colour model's (:mod:`naoslam.vision.ground`). Cost: a median of 19 200
-values per VGA frame (about 0.2 ms).
+values per VGA frame (counted, not sorted: about 0.05 ms).
 """
 from __future__ import annotations
 
@@ -25,6 +25,7 @@ from dataclasses import replace
 import numpy as np
 
 from .config import RecognizerConfig
+from .features import median_of_counts
 from .profile import LandmarkProfile
 
 __all__ = ["exposure_v_min", "adapt_to_exposure"]
@@ -34,7 +35,8 @@ def exposure_v_min(hsv: np.ndarray, p: LandmarkProfile, cfg: RecognizerConfig) -
     """The V threshold [8-bit] for this frame (see the module): the profile's, or lower in a dark frame."""
     if not cfg.exposure_adapt:
         return p.v_min
-    median_v = float(np.median(hsv[::4, ::4, 2]))
+    # The median of 8-bit values from their counts: np.median's value without sorting them.
+    median_v = median_of_counts(np.bincount(hsv[::4, ::4, 2].ravel(), minlength=256))
     return int(min(p.v_min, max(cfg.exposure_v_floor, round(cfg.exposure_v_frac * median_v))))
 
 

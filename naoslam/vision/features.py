@@ -16,7 +16,7 @@ if TYPE_CHECKING:
     from .profile import LandmarkProfile
 
 __all__ = ["ColorFeatures", "ShapeFeatures", "color_features", "shape_features", "compare_features",
-           "smooth_histogram", "interior", "CHANNEL_RANGE"]
+           "smooth_histogram", "interior", "median_of_counts", "CHANNEL_RANGE"]
 
 #: Value ranges of OpenCV 8-bit HSV: H in 0..179, S and V in 0..255.
 CHANNEL_RANGE = (180.0, 256.0, 256.0)
@@ -228,3 +228,15 @@ def interior(mask: np.ndarray) -> np.ndarray:
         if cv2.countNonZero(inner) >= 0.25 * n:
             return inner
     return mask
+
+
+def median_of_counts(counts: np.ndarray) -> float:
+    """``np.median`` of the integers 0, 1, ... taken ``counts[v]`` times each (the mean of the two middle
+    ones for an even count): the median of small integers (8-bit pixel values) without sorting them."""
+    cum = np.cumsum(counts)
+    n = int(cum[-1])
+
+    def kth(k: int) -> int:  # the k-th smallest (from 0): the first value whose running count exceeds k
+        return int(np.searchsorted(cum, k, side="right"))
+
+    return float(kth(n // 2)) if n % 2 else (kth(n // 2 - 1) + kth(n // 2)) / 2.0

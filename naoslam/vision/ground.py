@@ -58,6 +58,7 @@ import numpy as np
 from ..robot import CameraImage
 from .config import RecognizerConfig
 from .detection import Verdict
+from .features import median_of_counts
 from .profile import LandmarkProfile
 from .segmentation import binary_median, threshold_hsv
 
@@ -147,18 +148,6 @@ def ground_verdict(cam: CameraImage, bbox, u: float, angular_width_rad: float, z
     return Verdict.LANDMARK, ""
 
 
-def _median_of_counts(counts: np.ndarray) -> float:
-    """``np.median`` of the integers 0, 1, ... taken ``counts[v]`` times each (the mean of the two middle
-    ones for an even count)."""
-    cum = np.cumsum(counts)
-    n = int(cum[-1])
-
-    def kth(k: int) -> int:  # the k-th smallest (from 0): the first value whose running count exceeds k
-        return int(np.searchsorted(cum, k, side="right"))
-
-    return float(kth(n // 2)) if n % 2 else (kth(n // 2 - 1) + kth(n // 2)) / 2.0
-
-
 def floor_exclusion(hsv: np.ndarray, below: np.ndarray, p: LandmarkProfile, cfg: RecognizerConfig):
     """uint8 (H, W) mask (255) of the floor-coloured pixels below the horizon, or None (see the module)."""
     h = hsv.shape[0]
@@ -182,8 +171,8 @@ def floor_exclusion(hsv: np.ndarray, below: np.ndarray, p: LandmarkProfile, cfg:
     px[:, 0] = np.mod(px[:, 0] + shift, 180)
     # Medians of small integers (and of twice the deviations from a median, integers too) from
     # their counts: np.median's values, without sorting the pixels.
-    med = np.array([_median_of_counts(np.bincount(px[:, c])) for c in range(3)])
-    mad = np.array([_median_of_counts(np.bincount(np.abs(2 * px[:, c] - int(2 * med[c])))) / 2.0
+    med = np.array([median_of_counts(np.bincount(px[:, c])) for c in range(3)])
+    mad = np.array([median_of_counts(np.bincount(np.abs(2 * px[:, c] - int(2 * med[c])))) / 2.0
                     for c in range(3)]) * 1.4826
     half = np.maximum(cfg.floor_k * mad, np.asarray(cfg.floor_min_halfwidth, dtype=np.float64))
     lo, hi = med - half, med + half
