@@ -138,12 +138,20 @@ def step_jumps(top: np.ndarray, bottom: np.ndarray, k: int = 3) -> np.ndarray:
     if c.size == 0:
         return jumps
     # med[i]: the median of columns i .. i+k-1; the left window of column c starts at c-k, the right at c.
-    mt = np.median(np.lib.stride_tricks.sliding_window_view(top, k), axis=1)
-    mb = np.median(np.lib.stride_tricks.sliding_window_view(bottom, k), axis=1)
+    mt, mb = _window_medians(top, k), _window_medians(bottom, k)
     tl, tr, bl, br = mt[c - k], mt[c], mb[c - k], mb[c]
     dt, db = tr - tl, br - bl
     jumps[c] = np.where(dt * db < 0, np.minimum(np.abs(dt), np.abs(db)), 0.0)
     return jumps
+
+
+def _window_medians(a: np.ndarray, k: int) -> np.ndarray:
+    """``np.median`` of each window ``a[i:i + k]`` (i = 0 .. n−k), the same values: the middle one of the
+    sorted window, or the mean of the two middle ones for an even `k` (sorting k rows of n−k+1, not
+    n−k+1 windows of k one by one)."""
+    n = a.size - k + 1
+    s = np.sort(np.stack([a[i:i + n] for i in range(k)]), axis=0)
+    return s[k // 2] if k % 2 else (s[k // 2 - 1] + s[k // 2]) / 2.0
 
 
 def step_cuts(jumps: np.ndarray, min_jump: float) -> list[int]:
@@ -170,9 +178,12 @@ def split_at_steps(contour: np.ndarray, bbox, cfg: RecognizerConfig) -> tuple[li
     jumps = step_jumps(top, bottom)
     # Whether a cut exists depends on each run of jumping columns' largest jump (the flanks of a
     # blurred step only widen its cut by a column, which moves the parts' figures, tested as theirs).
-    on = np.r_[False, jumps > 0, False].astype(np.int8)
-    starts, ends = np.nonzero(np.diff(on) == 1)[0], np.nonzero(np.diff(on) == -1)[0]
-    peaks = np.array([jumps[a:b].max() for a, b in zip(starts, ends)])
+    on = np.zeros(jumps.size + 1, np.int8)
+    on[1:] = jumps > 0
+    starts = np.flatnonzero(np.diff(on) == 1)
+    # Each run's largest jump: the maximum from its start to the next run's (the columns between
+    # runs have no jump, 0, and every jump in a run is above it).
+    peaks = np.maximum.reduceat(jumps, starts) if starts.size else starts
     nearest = float(np.min(np.abs(peaks - thr))) if peaks.size else float("inf")
     cuts = step_cuts(jumps, thr)
     if not cuts:
