@@ -164,15 +164,17 @@ def floor_exclusion(hsv: np.ndarray, below: np.ndarray, p: LandmarkProfile, cfg:
         cols = slice(q * w // 4, (q + 1) * w // 4)
         if np.count_nonzero(inside[:, cols]) < cfg.floor_min_frac * max(1, np.count_nonzero(band_below[:, cols])):
             return None
-    # The floor's colour from all its pixels (a floor straddling a threshold is one floor).
-    px = band[band_below][::4].astype(np.int64)
+    # The floor's colour from all its pixels (a floor straddling a threshold is one floor): every
+    # 4th of them in raster order, gathered by index (not a masked copy of the whole band), one
+    # channel a row.
+    px = band.reshape(-1, 3)[np.flatnonzero(band_below)[::4]].T.astype(np.int64, order="C")
     # Hue turned so that the profile's hue centre sits mid-scale: no wrap inside a hue band.
     shift = int(round(90.0 - p.hue_centre))
-    px[:, 0] = np.mod(px[:, 0] + shift, 180)
+    px[0] = np.mod(px[0] + shift, 180)
     # Medians of small integers (and of twice the deviations from a median, integers too) from
     # their counts: np.median's values, without sorting the pixels.
-    med = np.array([median_of_counts(np.bincount(px[:, c])) for c in range(3)])
-    mad = np.array([median_of_counts(np.bincount(np.abs(2 * px[:, c] - int(2 * med[c])))) / 2.0
+    med = np.array([median_of_counts(np.bincount(px[c])) for c in range(3)])
+    mad = np.array([median_of_counts(np.bincount(np.abs(2 * px[c] - int(2 * med[c])))) / 2.0
                     for c in range(3)]) * 1.4826
     half = np.maximum(cfg.floor_k * mad, np.asarray(cfg.floor_min_halfwidth, dtype=np.float64))
     lo, hi = med - half, med + half
@@ -184,14 +186,18 @@ def floor_exclusion(hsv: np.ndarray, below: np.ndarray, p: LandmarkProfile, cfg:
     # The turned hue box back on the 0-180 scale (through 0 when it wraps): no turned copy of the frame.
     h_lo, h_hi = int(lo[0] - shift) % 180, int(hi[0] - shift) % 180
     sv_lo, sv_hi = (float(lo[1]), float(lo[2])), (float(hi[1]), float(hi[2]))
+    # Nothing above the horizon's highest row is floor: the box is tested from there down.
+    top = int(np.argmax(below.any(axis=1)))
+    sub = hsv[top:]
     if hi[0] - lo[0] >= 179:
-        out = cv2.inRange(hsv, (0.0, *sv_lo), (179.0, *sv_hi))
+        box = cv2.inRange(sub, (0.0, *sv_lo), (179.0, *sv_hi))
     elif h_lo <= h_hi:
-        out = cv2.inRange(hsv, (float(h_lo), *sv_lo), (float(h_hi), *sv_hi))
+        box = cv2.inRange(sub, (float(h_lo), *sv_lo), (float(h_hi), *sv_hi))
     else:
-        out = cv2.bitwise_or(cv2.inRange(hsv, (float(h_lo), *sv_lo), (179.0, *sv_hi)),
-                             cv2.inRange(hsv, (0.0, *sv_lo), (float(h_hi), *sv_hi)))
-    out = cv2.bitwise_and(out, out, mask=below.view(np.uint8))
+        box = cv2.bitwise_or(cv2.inRange(sub, (float(h_lo), *sv_lo), (179.0, *sv_hi)),
+                             cv2.inRange(sub, (0.0, *sv_lo), (float(h_hi), *sv_hi)))
+    out = np.zeros(hsv.shape[:2], np.uint8)
+    out[top:] = cv2.bitwise_and(box, box, mask=below[top:].view(np.uint8))
     # The floor's texture leaves isolated pixels outside the box; the median (the mask's own
     # step 3 filter) closes them, so they neither start candidates nor mean-shift boxes.
     k = cfg.floor_median_ksize
@@ -199,7 +205,7 @@ def floor_exclusion(hsv: np.ndarray, below: np.ndarray, p: LandmarkProfile, cfg:
         return out
     # Only the rows from a few above the first floor pixel down: above, the mask is 0 and stays 0
     # (the same result as filtering the whole frame).
-    rows = np.nonzero(out.any(axis=1))[0]
+    rows = top + np.nonzero(out[top:].any(axis=1))[0]
     if rows.size == 0:
         return out
     r = max(0, int(rows[0]) - k)
