@@ -111,7 +111,7 @@ class LandmarkRecognizer:
 
         The list holds the candidate's detection, or the parts it was split
         into; `why` names the quantity that makes the decision marginal
-        (:func:`_robustness`), "" when it is not or `margin` is None.
+        (:func:`~naoslam.vision.recheck.robustness`), "" when it is not or `margin` is None.
         """
         h, w = hsv.shape[:2]
         out = []
@@ -120,6 +120,14 @@ class LandmarkRecognizer:
             if float(m["m00"]) < min_area:
                 continue
             d = self._candidate(c, m, hsv, frame)
+            verdict, why = Robustness.ROBUST, ""
+            if margin is not None:
+                verdict, why = robustness(d, w, h, frame.profile, self.config, margin, edge_px, self._ground(frame, d))
+                if verdict is Robustness.MARGINAL:
+                    # Re-decided whole by the reference steps (recheck replaces every detection of a
+                    # marginal candidate's region): the parts it splits into here would be dropped.
+                    out.append((c, [(c, d)], why))
+                    continue
             pdets, split_why = None, ""
             if self.config.split_merged:
                 pdets, split_why = self._split(c, d, hsv, frame, min_area, margin, edge_px)
@@ -130,9 +138,7 @@ class LandmarkRecognizer:
                 pdets, step_why = self._step_split(c, d, hsv, frame, min_area, margin, edge_px)
             if pdets:
                 log.debug("split a candidate at %s into %d parts", d.bbox, len(pdets))
-            why = ""
             if margin is not None:
-                verdict, why = robustness(d, w, h, frame.profile, self.config, margin, edge_px, self._ground(frame, d))
                 if verdict is Robustness.SPLIT:
                     why = split_why
                 why = why or step_why
