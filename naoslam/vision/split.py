@@ -8,6 +8,8 @@ keeps the columns of a region whose runs are long enough, and
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
 import cv2
 import numpy as np
 
@@ -26,6 +28,14 @@ def region_mask(contour: np.ndarray, bbox) -> np.ndarray:
     m = np.zeros((h, w), np.uint8)
     cv2.drawContours(m, [contour], -1, 255, thickness=cv2.FILLED, offset=(-x, -y))
     return m
+
+
+@lru_cache(maxsize=256)
+def _line(rows: int, cols: int) -> np.ndarray:
+    """A rows × cols structuring element of ones (the same few for every region: made once each)."""
+    k = np.ones((rows, cols), np.uint8)
+    k.setflags(write=False)
+    return k
 
 
 def split_vertical(contour: np.ndarray, bbox, min_run_frac: float = 0.35, run_px: int | None = None,
@@ -56,9 +66,9 @@ def vertical_parts(region: np.ndarray, bbox, run_px: int, erode_px: int = 0,
         m = cv2.bitwise_and(m, within)
     if erode_px > 0:
         m = cv2.erode(m, np.ones((2 * erode_px + 1, 2 * erode_px + 1), np.uint8))
-    opened = cv2.morphologyEx(m, cv2.MORPH_OPEN, np.ones((max(3, int(run_px)), 1), np.uint8))
+    opened = cv2.morphologyEx(m, cv2.MORPH_OPEN, _line(max(3, int(run_px)), 1))
     # A narrow horizontal opening then cuts the one- or two-pixel bridges the first one leaves.
-    opened = cv2.morphologyEx(opened, cv2.MORPH_OPEN, np.ones((1, 5), np.uint8))
+    opened = cv2.morphologyEx(opened, cv2.MORPH_OPEN, _line(1, 5))
     parts, _ = cv2.findContours(opened, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE, offset=(bbox[0], bbox[1]))
     return list(parts)
 
