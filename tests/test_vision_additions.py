@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from bench.bench_vision import Box, Scene, render
+from naoslam.robot import CameraImage, Pose3D
 from naoslam.vision import LandmarkRecognizer, RecognizerConfig, Verdict, default_profile
 from naoslam.vision.evaluation import match_landmarks
 from naoslam.vision.exposure import adapt_to_exposure, exposure_v_min
@@ -50,18 +51,32 @@ def test_a_landmark_in_a_dark_frame_is_found_only_with_the_adapted_threshold():
     assert not any(d.is_landmark for d in fixed.detect(s.image))
 
 
+def test_the_exposure_adapted_profile_is_reused_and_follows_a_replaced_profile():
+    s = render(Scene(objects=(Box(1.5, 0.0, LM, 0.3, GREEN, "landmark"),), gain=0.22, noise_sigma=1.5),
+               np.random.default_rng(3))
+    rec = LandmarkRecognizer()
+    first, again = rec.detect(s.image), rec.detect(s.image)  # the second frame reuses the adapted copy
+    assert any(d.is_landmark for d in first) and [d.as_dict(full=True) for d in first] == [
+        d.as_dict(full=True) for d in again]
+    rec.profile = replace(default_profile(), h_min=100, h_max=130)  # a blue landmark: the copies must go
+    assert not any(d.is_landmark for d in rec.detect(s.image))
+
+
 def test_the_floor_model_takes_out_the_floors_shadow_too():
     h, w = 120, 160
     hsv = np.zeros((h, w, 3), np.uint8)
     hsv[...] = (57, 90, 110)  # a green carpet, inside the profile's thresholds
     hsv[60:90, 20:80] = (57, 90, 50)  # its shadow: the same hue and saturation, less light
     hsv[60:90, 100:110] = (64, 215, 50)  # a landmark's foot as dark: another saturation
-    below = np.zeros((h, w), bool)
-    below[40:] = True
+    # A camera 0.5 m up pitched down so that the horizon is at row 40 (cy − fy · tan(pitch)).
+    cam = CameraImage(np.zeros((h, w, 3), np.uint8), 0.0, "top", 100.0, 100.0, w / 2, h / 2,
+                      Pose3D(z=0.5, pitch=math.atan(0.2)))
+    below = below_horizon(cam)
+    assert not below[:39].any() and below[41:].all() and np.array_equal(below_horizon(cam, 100), below[100:])
     p, cfg = default_profile(), RecognizerConfig()
-    out = floor_exclusion(hsv, below, p, cfg)
+    out = floor_exclusion(hsv, cam, p, cfg)
     assert out[75, 50] == 255 and out[100, 50] == 255 and out[75, 105] == 0 and out[20, 50] == 0
-    no_shadow = floor_exclusion(hsv, below, p, replace(cfg, floor_shadow_v_frac=1.0))
+    no_shadow = floor_exclusion(hsv, cam, p, replace(cfg, floor_shadow_v_frac=1.0))
     assert no_shadow[75, 50] == 0 and no_shadow[100, 50] == 255
 
 

@@ -44,9 +44,10 @@ floor's shadows (the same hue and saturation at less light: a landmark's
 shadow on a green carpet merged with its foot) go too. A landmark of
 another shade of green then no longer merges with the floor it stands on;
 one of exactly the floor's colour cannot be told from it by colour (use
-another colour or learn a profile). Cost: one linear map per pixel for the
-horizon and one ``cv2.inRange`` over the frame, about 1–2 ms at VGA on one
-core; nothing when the floor is not landmark-coloured.
+another colour or learn a profile). Cost: the horizon and the profile's
+thresholds in the bottom band only when the floor is not landmark-coloured
+(about 0.1 ms at VGA on one core); else also one linear map per pixel for the
+horizon, one ``cv2.inRange`` below it and the median, about 1 ms.
 """
 from __future__ import annotations
 
@@ -73,33 +74,37 @@ def camera_height(cam: CameraImage, cfg: RecognizerConfig) -> float | None:
     return z if cfg.min_camera_height_m <= z <= _MAX_CAMERA_HEIGHT_M else None
 
 
-def below_horizon(cam: CameraImage) -> np.ndarray:
-    """Boolean (H, W): the pixels whose ray points below the horizon (down to the floor)."""
+def below_horizon(cam: CameraImage, first_row: int = 0) -> np.ndarray:
+    """Boolean (H − first_row, W): the pixels of rows `first_row` .. H−1 whose ray points below the
+    horizon (down to the floor)."""
     h, w = cam.bgr.shape[:2]
     m = cam.optical_to_robot()
     a, b, c = m[2]
     col = a * (np.arange(w, dtype=np.float64) - cam.cx) / cam.fx
-    row = b * (np.arange(h, dtype=np.float64) - cam.cy) / cam.fy + c
+    row = b * (np.arange(first_row, h, dtype=np.float64) - cam.cy) / cam.fy + c
     # row + col < 0 as col < -row: the same booleans (a rounded sum keeps its exact sum's sign)
     # without an (H, W) float64 sum.
     return col[np.newaxis, :] < -row[:, np.newaxis]
 
 
 def ground_figures(cam: CameraImage, bbox, u: float, z_c: float, dy_top: float = 0.0,
-                   dy_foot: float = 0.0) -> tuple[float, float, float] | None:
+                   dy_foot: float = 0.0, ray=None) -> tuple[float, float, float] | None:
     """(depression of the foot's ray [rad], range of the foot ρ [m], height of the top [m]) of a box.
 
     The foot is the box's bottom edge at column `u`, the top its top edge;
     `dy_top`, `dy_foot` move them [px] (to probe how marginal a decision is).
-    None when the foot is at or above the horizon (no range).
+    None when the foot is at or above the horizon (no range). `ray(u, v)`
+    gives the pixel rays (``cam.pixel_ray_robot`` when None; a caller probing
+    several offsets passes a memoised one).
     """
+    ray = cam.pixel_ray_robot if ray is None else ray
     x, y, bw, bh = bbox
-    foot = cam.pixel_ray_robot(u, y + bh + dy_foot)
+    foot = ray(u, y + bh + dy_foot)
     depression = math.asin(max(-1.0, min(1.0, -foot[2])))
     if foot[2] >= 0.0:
         return depression, math.inf, math.nan
     rho = z_c * math.hypot(foot[0], foot[1]) / -foot[2]
-    top = cam.pixel_ray_robot(u, y + dy_top)
+    top = ray(u, y + dy_top)
     horiz = math.hypot(top[0], top[1])
     height = z_c + rho * top[2] / horiz if horiz > 1e-9 else math.inf
     return depression, rho, height
@@ -116,20 +121,20 @@ def foot_in_floor(exclude: np.ndarray | None, bbox, rows: int = 3) -> bool:
 
 def ground_verdict(cam: CameraImage, bbox, u: float, angular_width_rad: float, z_c: float, p: LandmarkProfile,
                    cfg: RecognizerConfig, dy_top: float = 0.0, dy_foot: float = 0.0,
-                   foot_hidden: bool = False) -> tuple[Verdict, str]:
+                   foot_hidden: bool = False, ray=None) -> tuple[Verdict, str]:
     """The ground-plane prior on one candidate: ``(Verdict.LANDMARK, "")`` or the test it fails (see the module).
 
     `foot_hidden`: the floor's colour lies right below the box
     (:func:`foot_in_floor`). A box whose bottom then is at the horizon is the
     upper part of something whose lower part has the floor's colour (the
     exclusion stops at the horizon): its foot is unknown, as if cut by the
-    frame, and it is not tested.
+    frame, and it is not tested. `ray`: as in :func:`ground_figures`.
     """
     h = cam.bgr.shape[0]
     x, y, bw, bh = bbox
     if y + bh >= h - 1:
         return Verdict.LANDMARK, ""  # the foot is below the frame: no range from it
-    depression, rho, height = ground_figures(cam, bbox, u, z_c, dy_top, dy_foot)
+    depression, rho, height = ground_figures(cam, bbox, u, z_c, dy_top, dy_foot, ray)
     if foot_hidden and abs(depression) <= cfg.horizon_margin_rad + math.atan(cfg.hidden_foot_px / cam.fy):
         return Verdict.LANDMARK, ""
     if depression <= cfg.horizon_margin_rad:
@@ -148,11 +153,15 @@ def ground_verdict(cam: CameraImage, bbox, u: float, angular_width_rad: float, z
     return Verdict.LANDMARK, ""
 
 
-def floor_exclusion(hsv: np.ndarray, below: np.ndarray, p: LandmarkProfile, cfg: RecognizerConfig):
-    """uint8 (H, W) mask (255) of the floor-coloured pixels below the horizon, or None (see the module)."""
+def floor_exclusion(hsv: np.ndarray, cam: CameraImage, p: LandmarkProfile, cfg: RecognizerConfig):
+    """uint8 (H, W) mask (255) of the floor-coloured pixels below the horizon, or None (see the module).
+
+    `hsv` is the frame `cam` in OpenCV HSV; `cam` gives the horizon (:func:`below_horizon`).
+    """
     h = hsv.shape[0]
     r0 = int(round(h * (1.0 - cfg.floor_band_frac)))
-    band_below = below[r0:]
+    # The band's rows first: most frames' floors are not landmark-coloured, and the band tells.
+    band_below = below_horizon(cam, r0)
     n_below = int(np.count_nonzero(band_below))
     if n_below < 0.2 * band_below.size:
         return None
@@ -187,6 +196,7 @@ def floor_exclusion(hsv: np.ndarray, below: np.ndarray, p: LandmarkProfile, cfg:
     h_lo, h_hi = int(lo[0] - shift) % 180, int(hi[0] - shift) % 180
     sv_lo, sv_hi = (float(lo[1]), float(lo[2])), (float(hi[1]), float(hi[2]))
     # Nothing above the horizon's highest row is floor: the box is tested from there down.
+    below = below_horizon(cam)
     top = int(np.argmax(below.any(axis=1)))
     sub = hsv[top:]
     if hi[0] - lo[0] >= 179:

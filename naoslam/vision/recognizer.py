@@ -23,10 +23,10 @@ import numpy as np
 from ..robot import CameraImage
 from .config import RecognizerConfig
 from .detection import Detection, Recognition, Verdict, render_debug, shape_verdict
-from .exposure import adapt_to_exposure
+from .exposure import adapt_to_exposure, exposure_v_min
 from .features import color_features, compare_features, interior, shape_features
-from .frames import as_camera_image, rays
-from .ground import below_horizon, camera_height, floor_exclusion, foot_in_floor, ground_verdict
+from .frames import as_camera_image
+from .ground import camera_height, floor_exclusion, foot_in_floor, ground_verdict
 from .profile import LandmarkProfile, default_profile
 from .recheck import Robustness, maybe_merged, part_robustness, recheck, robustness
 from .segmentation import segment, threshold_hsv, upsample
@@ -64,6 +64,8 @@ class LandmarkRecognizer:
             raise ValueError(f"config must be a RecognizerConfig, got {type(config).__name__}")
         self.profile = profile if profile is not None else default_profile()
         self.config = config if config is not None else RecognizerConfig()
+        # The profile's exposure-adapted copies by V threshold (see _exposure_profile).
+        self._adapted: tuple[LandmarkProfile, dict[int, LandmarkProfile]] = (self.profile, {})
 
     def detect(self, image) -> list[Detection]:
         """Every candidate in `image` (a :class:`CameraImage` or an H×W×3 uint8 BGR array),
@@ -76,10 +78,10 @@ class LandmarkRecognizer:
         bgr = cam.bgr
         h, w = bgr.shape[:2]
         hsv = cv2.cvtColor(bgr, cv2.COLOR_BGR2HSV)
-        prof = adapt_to_exposure(hsv, self.profile, self.config)
+        prof = self._exposure_profile(hsv)
         exclude = None
         if self.config.floor_model and camera_height(cam, self.config) is not None:
-            exclude = floor_exclusion(hsv, below_horizon(cam), prof, self.config)
+            exclude = floor_exclusion(hsv, cam, prof, self.config)
         mask, seg, lvl = segment(bgr, prof, self.config, exclude)
         contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
         min_area = max(self.config.min_candidate_area_px, 1e-9)
@@ -105,6 +107,24 @@ class LandmarkRecognizer:
             rec = replace(rec, mask=mask, segmented=seg, overlay=render_debug(bgr, dets, [kept[i] for i in order]))
         log.debug("%d candidates, %d landmarks", len(dets), sum(d.is_landmark for d in dets))
         return rec
+
+    def _exposure_profile(self, hsv) -> LandmarkProfile:
+        """The profile with this frame's V threshold (:func:`~naoslam.vision.exposure.adapt_to_exposure`).
+
+        The copy for each threshold is kept and reused: a frame's exposure estimate costs less than a
+        new profile's validation, and a kept copy keeps what it computed once
+        (``LandmarkProfile.comparison_reference``).
+        """
+        base, copies = self._adapted
+        if base is not self.profile:  # the profile was replaced: its copies go
+            base, copies = self.profile, {}
+            self._adapted = (base, copies)
+        v_min = exposure_v_min(hsv, base, self.config)
+        if v_min == base.v_min:
+            return base
+        if v_min not in copies:
+            copies[v_min] = adapt_to_exposure(hsv, base, self.config)
+        return copies[v_min]
 
     def _decide(self, contours, hsv, frame: "_Frame", min_area, margin, edge_px):
         """Per candidate contour: ``(contour, [(contour, Detection)], why)``.
@@ -254,8 +274,10 @@ class LandmarkRecognizer:
         if z_c is None:
             return None
         hidden = foot_in_floor(frame.exclude, d.bbox)
+        # The probes move the top and the foot by a few offsets each: their rays are reused.
+        ray = functools.lru_cache(maxsize=None)(frame.cam.pixel_ray_robot)
         return lambda dt, df: ground_verdict(frame.cam, d.bbox, d.centroid_px[0], d.angular_width_rad, z_c,
-                                             frame.profile, self.config, dt, df, hidden)[0]
+                                             frame.profile, self.config, dt, df, hidden, ray)[0]
 
     def _candidate(self, contour, m, hsv, frame: "_Frame") -> Detection:
         cam = frame.cam
@@ -272,9 +294,10 @@ class LandmarkRecognizer:
         feat = color_features(hsv[y:y + bh, x:x + bw], roi_mask, frame.profile.hist_bins, frame.profile.hue_centre)
         score, _, _ = compare_features(feat, frame.profile)
         verdict, reason = shape_verdict(shape, area / (w * h), frame.profile)
-        r = rays(cam, np.array([[u, v], [x, v], [x + bw, v]], dtype=float))
-        bearing = math.atan2(r[0, 1], r[0, 0])
-        width = math.acos(float(np.clip(r[1] @ r[2], -1.0, 1.0)))
+        r = cam.pixel_ray_robot(u, v)
+        bearing = math.atan2(r[1], r[0])
+        left, right = cam.pixel_ray_robot(float(x), v), cam.pixel_ray_robot(float(x + bw), v)
+        width = math.acos(min(1.0, max(-1.0, float(left @ right))))
         z_c = camera_height(cam, self.config) if self.config.ground_prior else None
         if verdict is Verdict.LANDMARK and z_c is not None:
             verdict, reason = ground_verdict(cam, (x, y, bw, bh), float(u), width, z_c, frame.profile, self.config,
