@@ -12,7 +12,8 @@ from naoslam.robot import CameraImage, Pose3D
 from naoslam.vision import LandmarkRecognizer, RecognizerConfig, Verdict, default_profile
 from naoslam.vision.evaluation import match_landmarks
 from naoslam.vision.exposure import adapt_to_exposure, exposure_v_min
-from naoslam.vision.ground import below_horizon, floor_exclusion
+from naoslam.vision.ground import below_horizon, floor_exclusion, horizon_top
+from naoslam.vision.recheck import Robustness, robustness
 from naoslam.vision.split import split_at_steps, step_jumps
 
 LM = (0.1, 0.1, 0.9)
@@ -62,6 +63,20 @@ def test_the_exposure_adapted_profile_is_reused_and_follows_a_replaced_profile()
     assert not any(d.is_landmark for d in rec.detect(s.image))
 
 
+def test_a_candidate_without_its_colour_is_never_clearly_decided_by_it():
+    # The recogniser decides a split's parts without their colour when an earlier test rejects them
+    # (score NaN); a part whose robustness then reaches the colour test must come out marginal (and be
+    # decided again with its colour), never clearly passed or failed.
+    s = render(Scene(objects=(Box(1.5, 0.0, LM, 0.3, GREEN, "landmark"),)), np.random.default_rng(3))
+    rec = LandmarkRecognizer()
+    (lm,) = [d for d in rec.detect(s.image) if d.is_landmark]
+    h, w = s.image.bgr.shape[:2]
+    m = rec.config.recheck_margin
+    assert robustness(lm, w, h, rec.profile, rec.config, m, 2)[0] is Robustness.ROBUST
+    no_colour = replace(lm, score=math.nan, features=None)
+    assert robustness(no_colour, w, h, rec.profile, rec.config, m, 2)[0] is Robustness.MARGINAL
+
+
 def test_the_floor_model_takes_out_the_floors_shadow_too():
     h, w = 120, 160
     hsv = np.zeros((h, w, 3), np.uint8)
@@ -73,6 +88,7 @@ def test_the_floor_model_takes_out_the_floors_shadow_too():
                       Pose3D(z=0.5, pitch=math.atan(0.2)))
     below = below_horizon(cam)
     assert not below[:39].any() and below[41:].all() and np.array_equal(below_horizon(cam, 100), below[100:])
+    assert horizon_top(cam) == int(np.argmax(below.any(axis=1)))
     p, cfg = default_profile(), RecognizerConfig()
     out = floor_exclusion(hsv, cam, p, cfg)
     assert out[75, 50] == 255 and out[100, 50] == 255 and out[75, 105] == 0 and out[20, 50] == 0

@@ -63,7 +63,8 @@ from .features import median_of_counts
 from .profile import LandmarkProfile
 from .segmentation import binary_median, threshold_hsv
 
-__all__ = ["camera_height", "below_horizon", "ground_figures", "ground_verdict", "floor_exclusion", "foot_in_floor"]
+__all__ = ["camera_height", "below_horizon", "horizon_top", "ground_figures", "ground_verdict", "floor_exclusion",
+           "foot_in_floor"]
 
 _MAX_CAMERA_HEIGHT_M = 5.0
 
@@ -74,17 +75,32 @@ def camera_height(cam: CameraImage, cfg: RecognizerConfig) -> float | None:
     return z if cfg.min_camera_height_m <= z <= _MAX_CAMERA_HEIGHT_M else None
 
 
-def below_horizon(cam: CameraImage, first_row: int = 0) -> np.ndarray:
-    """Boolean (H − first_row, W): the pixels of rows `first_row` .. H−1 whose ray points below the
-    horizon (down to the floor)."""
+def _horizon_terms(cam: CameraImage, first_row: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """(per column, per row from `first_row`) terms of the robot-frame z of a pixel's ray (unnormalised):
+    the ray points below the horizon where ``col + row < 0``."""
     h, w = cam.bgr.shape[:2]
     m = cam.optical_to_robot()
     a, b, c = m[2]
     col = a * (np.arange(w, dtype=np.float64) - cam.cx) / cam.fx
     row = b * (np.arange(first_row, h, dtype=np.float64) - cam.cy) / cam.fy + c
+    return col, row
+
+
+def below_horizon(cam: CameraImage, first_row: int = 0) -> np.ndarray:
+    """Boolean (H − first_row, W): the pixels of rows `first_row` .. H−1 whose ray points below the
+    horizon (down to the floor)."""
+    col, row = _horizon_terms(cam, first_row)
     # row + col < 0 as col < -row: the same booleans (a rounded sum keeps its exact sum's sign)
     # without an (H, W) float64 sum.
     return col[np.newaxis, :] < -row[:, np.newaxis]
+
+
+def horizon_top(cam: CameraImage) -> int:
+    """The first row with a pixel below the horizon (:func:`below_horizon`), H when none is."""
+    col, row = _horizon_terms(cam)
+    # A row has such a pixel when its smallest column term does: the same test, once per row.
+    any_below = col.min() < -row
+    return int(np.argmax(any_below)) if any_below.any() else row.size
 
 
 def ground_figures(cam: CameraImage, bbox, u: float, z_c: float, dy_top: float = 0.0,
@@ -196,8 +212,7 @@ def floor_exclusion(hsv: np.ndarray, cam: CameraImage, p: LandmarkProfile, cfg: 
     h_lo, h_hi = int(lo[0] - shift) % 180, int(hi[0] - shift) % 180
     sv_lo, sv_hi = (float(lo[1]), float(lo[2])), (float(hi[1]), float(hi[2]))
     # Nothing above the horizon's highest row is floor: the box is tested from there down.
-    below = below_horizon(cam)
-    top = int(np.argmax(below.any(axis=1)))
+    top = horizon_top(cam)
     sub = hsv[top:]
     if hi[0] - lo[0] >= 179:
         box = cv2.inRange(sub, (0.0, *sv_lo), (179.0, *sv_hi))
@@ -207,7 +222,7 @@ def floor_exclusion(hsv: np.ndarray, cam: CameraImage, p: LandmarkProfile, cfg: 
         box = cv2.bitwise_or(cv2.inRange(sub, (float(h_lo), *sv_lo), (179.0, *sv_hi)),
                              cv2.inRange(sub, (0.0, *sv_lo), (float(h_hi), *sv_hi)))
     out = np.zeros(hsv.shape[:2], np.uint8)
-    out[top:] = cv2.bitwise_and(box, box, mask=below[top:].view(np.uint8))
+    out[top:] = cv2.bitwise_and(box, box, mask=below_horizon(cam, top).view(np.uint8))
     # The floor's texture leaves isolated pixels outside the box; the median (the mask's own
     # step 3 filter) closes them, so they neither start candidates nor mean-shift boxes.
     k = cfg.floor_median_ksize
