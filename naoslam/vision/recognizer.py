@@ -190,15 +190,22 @@ class LandmarkRecognizer:
         for frac in self.config.split_runs:
             run = max(3, int(frac * bh))
             parts = vertical_parts(region, d.bbox, run)
-            pdets = [(p, self._candidate(p, pm, hsv, frame)) for p, pm in ((p, cv2.moments(p)) for p in parts)
-                     if pm["m00"] >= min_area]
+            pdets = self._parts(parts, hsv, frame, min_area)
             why = ""
             if margin is not None:
                 if self._split_threshold_marginal(region, raw, parts, run, d, hsv, frame, min_area, edge_px):
                     why = "a split threshold"
-                for p, pd in pdets:
-                    why = why or part_robustness(p, pd, d, w, h, frame.profile, self.config, margin, edge_px,
-                                                 self._ground(frame, pd))
+                for i, (p, pd) in enumerate(pdets):
+                    if why:
+                        break
+                    why = part_robustness(p, pd, d, w, h, frame.profile, self.config, margin, edge_px,
+                                          self._ground(frame, pd))
+                    if why and pd.features is None:
+                        # Marginal without its colour (a NaN score is never a clear pass): decided
+                        # again with it. Without a why its colour did not matter.
+                        pdets[i] = p, pd = p, self._coloured(p, pd, hsv, frame)
+                        why = part_robustness(p, pd, d, w, h, frame.profile, self.config, margin, edge_px,
+                                              self._ground(frame, pd))
             # A part that passes its own tests is the landmark only if it passes the split's too.
             pdets = [(p, pd if not pd.is_landmark or part_accepted(pd.bbox, pd.shape.elongation, d.bbox,
                                                                     frame.profile, self.config)
@@ -206,10 +213,24 @@ class LandmarkRecognizer:
                      for p, pd in pdets]
             found = any(pd.is_landmark for _, pd in pdets)
             if why:
-                return (pdets if found else None), f"split part: {why}"
+                return (self._all_coloured(pdets, hsv, frame) if found else None), f"split part: {why}"
             if found:
-                return pdets, ""
+                return self._all_coloured(pdets, hsv, frame), ""
         return None, ""
+
+    def _parts(self, parts, hsv, frame: "_Frame", min_area) -> list:
+        """``[(contour, Detection)]`` of a split's parts of at least `min_area`, decided without their
+        colour where it cannot change their verdict (:meth:`_candidate`): most parts of most splits are
+        dropped, their colour features unused; the kept ones get theirs (:meth:`_all_coloured`)."""
+        return [(p, self._candidate(p, pm, hsv, frame, colour=False)) for p, pm in ((p, cv2.moments(p)) for p in parts)
+                if pm["m00"] >= min_area]
+
+    def _coloured(self, contour, d: Detection, hsv, frame: "_Frame") -> Detection:
+        """`d` of a part with its colour features and score (itself when it has them)."""
+        return d if d.features is not None else self._candidate(contour, cv2.moments(contour), hsv, frame)
+
+    def _all_coloured(self, pdets, hsv, frame: "_Frame") -> list:
+        return [(p, self._coloured(p, pd, hsv, frame)) for p, pd in pdets]
 
     def _split_threshold_marginal(self, region, raw, parts, run: int, d: Detection, hsv, frame: "_Frame",
                                   min_area, edge_px) -> bool:
@@ -246,12 +267,16 @@ class LandmarkRecognizer:
             why = "a step's jump"
         if not parts:
             return None, why
-        pdets = [(p, self._candidate(p, pm, hsv, frame)) for p, pm in ((p, cv2.moments(p)) for p in parts)
-                 if pm["m00"] >= min_area]
+        pdets = self._parts(parts, hsv, frame, min_area)
         if margin is not None:
-            for _, pd in pdets:
+            for i, (p, pd) in enumerate(pdets):
                 verdict, pwhy = robustness(pd, w, h, frame.profile, self.config, margin, edge_px,
                                            self._ground(frame, pd))
+                if verdict is Robustness.MARGINAL and pd.features is None:
+                    # As in _split: a NaN score is never a clear pass; decided again with the colour.
+                    pdets[i] = p, pd = p, self._coloured(p, pd, hsv, frame)
+                    verdict, pwhy = robustness(pd, w, h, frame.profile, self.config, margin, edge_px,
+                                               self._ground(frame, pd))
                 why = why or (pwhy if verdict is Robustness.MARGINAL else "")
         # The cut explains the region only as landmarks side by side: two of its parts are, or every
         # part of a landmark's size is one (a plant or a bush cut into strips is not: it stays one
@@ -266,7 +291,7 @@ class LandmarkRecognizer:
             why = why or "a step part's area"
         if not (found >= 2 or (big and all(pd.is_landmark for pd in big))):
             return None, why and f"step part: {why}"
-        return pdets, why and f"step part: {why}"
+        return self._all_coloured(pdets, hsv, frame), why and f"step part: {why}"
 
     def _ground(self, frame: "_Frame", d: Detection):
         """The ground-plane prior of `d` as ``(dy_top, dy_foot) -> Verdict``, or None when it does not apply."""
@@ -279,20 +304,19 @@ class LandmarkRecognizer:
         return lambda dt, df: ground_verdict(frame.cam, d.bbox, d.centroid_px[0], d.angular_width_rad, z_c,
                                              frame.profile, self.config, dt, df, hidden, ray)[0]
 
-    def _candidate(self, contour, m, hsv, frame: "_Frame") -> Detection:
+    def _candidate(self, contour, m, hsv, frame: "_Frame", colour: bool = True) -> Detection:
+        """The detection of one contour (with its moments `m`): steps 4–7 and the additions' tests.
+
+        The colour comparison is the last test (it can only reject a candidate that passed the
+        others): with `colour` False, a candidate that failed an earlier one gets no colour features
+        (``features`` None, ``score`` NaN), its verdict being the same with them.
+        """
         cam = frame.cam
         h, w = hsv.shape[:2]
         area = float(m["m00"])
         u, v = m["m10"] / area, m["m01"] / area  # Eq. 11, Eq. 12
         x, y, bw, bh = (int(t) for t in cv2.boundingRect(contour))
         shape = shape_features(contour, m)
-        # Colour features on the original pixels inside the contour, computed in
-        # the bbox only (cheap), not on the mean-shifted image (which flattens σ).
-        roi_mask = np.zeros((bh, bw), np.uint8)
-        cv2.drawContours(roi_mask, [contour], -1, 255, thickness=cv2.FILLED, offset=(-x, -y))
-        roi_mask = interior(roi_mask)
-        feat = color_features(hsv[y:y + bh, x:x + bw], roi_mask, frame.profile.hist_bins, frame.profile.hue_centre)
-        score, _, _ = compare_features(feat, frame.profile)
         verdict, reason = shape_verdict(shape, area / (w * h), frame.profile)
         r = cam.pixel_ray_robot(u, v)
         bearing = math.atan2(r[1], r[0])
@@ -311,6 +335,16 @@ class LandmarkRecognizer:
                 verdict, reason = Verdict.SIDE_BORDER, (
                     f"cut by the image's side border and not clearly upright: nu02/nu20 = "
                     f"{shape.elongation:.2f} < {self.config.side_border_min_elongation:.2f}")
+        if verdict is not Verdict.LANDMARK and not colour:
+            return Detection((float(u), float(v)), (x, y, bw, bh), area, float(bearing), float(width),
+                             verdict, math.nan, None, shape, reason)
+        # Colour features on the original pixels inside the contour, computed in
+        # the bbox only (cheap), not on the mean-shifted image (which flattens σ).
+        roi_mask = np.zeros((bh, bw), np.uint8)
+        cv2.drawContours(roi_mask, [contour], -1, 255, thickness=cv2.FILLED, offset=(-x, -y))
+        roi_mask = interior(roi_mask)
+        feat = color_features(hsv[y:y + bh, x:x + bw], roi_mask, frame.profile.hist_bins, frame.profile.hue_centre)
+        score, _, _ = compare_features(feat, frame.profile)
         if verdict is Verdict.LANDMARK and score < frame.profile.min_score:
             verdict, reason = Verdict.COLOUR, f"colour score {score:.2f} below min_score {frame.profile.min_score:.2f}"
         return Detection((float(u), float(v)), (x, y, bw, bh), area, float(bearing), float(width),

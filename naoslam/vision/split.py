@@ -18,8 +18,8 @@ from .detection import Verdict, shape_verdict
 from .features import shape_features
 from .profile import LandmarkProfile
 
-__all__ = ["region_mask", "split_vertical", "vertical_parts", "part_tests", "part_accepted", "landmark_shaped", "column_spans", "step_jumps",
-           "step_cuts", "split_at_steps"]
+__all__ = ["region_mask", "split_vertical", "vertical_parts", "part_tests", "part_accepted", "landmark_shaped",
+           "column_spans", "step_jumps", "step_cuts", "split_at_steps"]
 
 
 def region_mask(contour: np.ndarray, bbox) -> np.ndarray:
