@@ -517,3 +517,56 @@ def test_binary_median_is_medianblur_bit_for_bit():
             for shape in ((120, 160), (7, 11), (31, 5)):
                 m = ((rng.random(shape) < p) * 255).astype(np.uint8)
                 assert np.array_equal(binary_median(m, k), cv2.medianBlur(m, k)), (k, p, shape)
+
+
+# -- the reduced pipeline without mean-shift (tracker issue 11, speed) -----------------------------
+def test_the_reduced_pipeline_thresholds_the_pyramid_image_unless_told_to_mean_shift():
+    from naoslam.vision.segmentation import segment
+
+    img = camera_noise(upright(background(), 400, 120, 30, 200))
+    prof = default_profile()
+    _, seg, lvl = segment(img, prof, RecognizerConfig())
+    assert lvl == 1 and np.array_equal(seg, cv2.pyrDown(img))
+    _, seg_ms, _ = segment(img, prof, RecognizerConfig(reduced_meanshift=True))
+    # Mean-shift flattens the camera noise inside the landmark's ROI box; the pyramid image keeps it.
+    assert seg_ms.shape == seg.shape and not np.array_equal(seg_ms, seg)
+    with pytest.raises(ValueError, match="reduced_meanshift"):
+        RecognizerConfig(reduced_meanshift=1)
+
+
+def test_thin_ends_finds_where_a_sliver_below_a_region_ends():
+    from naoslam.vision.recheck import thin_ends
+
+    m = np.zeros((120, 60), np.uint8)
+    m[10:70, 10:40] = 255   # the region: rows 10..69
+    m[70:90, 12:17] = 255   # a 5 px wide sliver below it, 20 rows long
+    (c,), _ = cv2.findContours(m, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    bbox = cv2.boundingRect(c)
+    assert bbox[1] + bbox[3] == 90
+    # A 7x7 opening takes the sliver: the foot moves 20 px up, the top stays.
+    assert thin_ends(c, bbox, 7) == (0.0, -20.0)
+    # A 3x3 opening keeps it; a region that is all sliver keeps its box.
+    assert thin_ends(c, bbox, 3) == (0.0, 0.0)
+    assert thin_ends(c, bbox, 41) == (0.0, 0.0)
+
+
+def test_a_ground_decision_hanging_on_a_thin_sliver_is_marginal():
+    # A landmark whose foot is hidden behind a box, with a thin green sliver left beside the box: whether
+    # the sliver stays joined (the reduced mask is wider) decides where the foot is, so the ground prior's
+    # decision is marginal (re-decided by the reference steps) though the box's rim offsets do not move it.
+    from naoslam.vision.recheck import Robustness, robustness
+
+    img = background()
+    img[60:260, 300:340] = GREEN
+    img[260:300, 300:305] = GREEN
+    plain = LandmarkRecognizer(config=RecognizerConfig(recheck=False, ground_prior=False))
+    rec = plain.recognize(img, debug=True)
+    (d,) = [x for x in rec.detections if x.is_landmark]
+    (c,), _ = cv2.findContours(rec.mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    assert d.bbox[1] + d.bbox[3] >= 298
+    # A prior that takes the landmark only with its foot within 10 px of where it is now.
+    ground = lambda dt, df: Verdict.LANDMARK if df > -10.0 else Verdict.FLOATING  # noqa: E731
+    h, w = img.shape[:2]
+    args = (d, w, h, default_profile(), RecognizerConfig(), 0.25, 2, ground)
+    assert robustness(*args, c) == (Robustness.MARGINAL, "ground")
+    assert robustness(*args) == (Robustness.ROBUST, "")

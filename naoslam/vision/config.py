@@ -15,9 +15,22 @@ class RecognizerConfig:
     Attributes
     ----------
     pyramid_level : int
-        Mean-shift and thresholding run on the image reduced by ``2**level``
-        (``cv2.pyrDown``); 0 is full resolution. Lowered automatically for
-        images too small for it (the reduced image keeps at least 32 px a side).
+        Steps 1–2 run on the image reduced by ``2**level`` (``cv2.pyrDown``);
+        0 is full resolution. Lowered automatically for images too small for
+        it (the reduced image keeps at least 32 px a side).
+    reduced_meanshift : bool
+        Whether mean-shift (step 1) runs at a pyramid level above 0. False
+        (the default): the reduced pipeline thresholds the pyramid image
+        itself, whose 5×5 Gaussian is the smoothing, and mean-shift runs only
+        where a decision is marginal, in the reference steps that re-decide it
+        (`recheck`). Its mask is as close to the full-resolution mean-shift's
+        as level-1 mean-shift's was: over the emulator's 500 labelled frames
+        the rim offsets a candidate's figures imply had the same median and
+        99th percentile (area 0.74 / 1.59 px against 0.62 / 1.46 px, nu02/nu20
+        2.74 against 2.72 px at the 99th, bounding box 2–3 px), and the
+        realistic set's likewise; mean-shift at level 1 was half the fast
+        pipeline's time there. True: mean-shift inside the ROI boxes at the
+        level (the pipeline of earlier releases).
     spatial_radius_px : float
         Mean-shift spatial window radius at full resolution [px] (scaled by the level).
     color_radius : float
@@ -30,7 +43,7 @@ class RecognizerConfig:
         Contours smaller than this [px at full resolution] are noise, not
         candidates: they are dropped without being reported.
     roi : bool
-        Mean-shift only the boxes where the raw image is near the thresholds
+        With mean-shift at the pipeline's level, mean-shift only the boxes where the raw image is near the thresholds
         (see :func:`naoslam.vision.segmentation.candidate_boxes`); False segments the whole frame.
     roi_hue_margin, roi_sv_margin : int
         How much wider than the profile's the ROI proxy's thresholds are
@@ -157,6 +170,7 @@ class RecognizerConfig:
     """
 
     pyramid_level: int = 1
+    reduced_meanshift: bool = False
     spatial_radius_px: float = 8.0
     color_radius: float = 20.0
     meanshift_max_level: int = 1
@@ -251,7 +265,7 @@ class RecognizerConfig:
                            check_number("floor_shadow_v_frac", self.floor_shadow_v_frac, 0.0, 1.0))
         object.__setattr__(self, "step_min_px", check_number("step_min_px", self.step_min_px, 1.0, 1e4))
         object.__setattr__(self, "step_frac", check_number("step_frac", self.step_frac, 0.0, 1.0))
-        for k in ("roi", "split_merged", "reject_side_border", "recheck", "ground_prior", "floor_model",
+        for k in ("roi", "reduced_meanshift", "split_merged", "reject_side_border", "recheck", "ground_prior", "floor_model",
                   "exposure_adapt", "step_split"):
             if not isinstance(getattr(self, k), bool):
                 raise ValueError(f"{k} must be a bool, got {getattr(self, k)!r}")

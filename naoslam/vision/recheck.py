@@ -39,10 +39,11 @@ import numpy as np
 from .config import RecognizerConfig
 from .detection import Detection, Verdict
 from .profile import LandmarkProfile
-from .segmentation import segment
+from .segmentation import segment, threshold_hsv
 from .split import part_tests
 
-__all__ = ["Robustness", "robustness", "part_robustness", "maybe_merged", "recheck", "band", "margin"]
+__all__ = ["Robustness", "robustness", "part_robustness", "maybe_merged", "raw_apart", "opened", "thin_ends", "recheck", "band",
+           "margin"]
 
 log = logging.getLogger(__name__)
 
@@ -137,7 +138,7 @@ def margin(d: Detection, m: float, cfg: RecognizerConfig, edge_px: int) -> float
 
 
 def robustness(d: Detection, w: int, h: int, p: LandmarkProfile, cfg: RecognizerConfig, m: float,
-                edge_px: int, ground=None) -> tuple["Robustness", str]:
+               edge_px: int, ground=None, contour: np.ndarray | None = None) -> tuple["Robustness", str]:
     """Whether a candidate's decision can differ from the full-resolution pipeline's: ``(verdict, why)``.
 
     Every tested quantity is compared with its limit with the relative margin
@@ -150,8 +151,9 @@ def robustness(d: Detection, w: int, h: int, p: LandmarkProfile, cfg: Recognizer
     uncertain within `edge_px` (a reduced pixel) of it. The ground-plane
     prior (``ground(dy_top, dy_foot) -> Verdict``, None when it does not
     apply) is marginal when moving the box's top or foot by the rim offset
-    changes its verdict. Otherwise the verdict is ``MARGINAL`` and `why`
-    names the first marginal quantity.
+    changes its verdict, or (given the candidate's `contour`) moving it to
+    where the region's thin parts end (:func:`thin_ends`). Otherwise the
+    verdict is ``MARGINAL`` and `why` names the first marginal quantity.
     """
     s = d.shape
     a = d.area_px / float(w * h)
@@ -183,7 +185,13 @@ def robustness(d: Detection, w: int, h: int, p: LandmarkProfile, cfg: Recognizer
         return Robustness.MARGINAL, weak[0]
     if ground is not None:
         delta = cfg.recheck_rim_px * edge_px
-        verdicts = {ground(dt, df) for dt in (-delta, 0.0, delta) for df in (-delta, 0.0, delta)}
+        dts, dfs = {-delta, 0.0, delta}, {-delta, 0.0, delta}
+        if contour is not None:
+            # A rim offset of delta on each side takes away parts up to 2·delta wide.
+            dt, df = thin_ends(contour, d.bbox, 2 * int(math.ceil(delta)) + 1)
+            dts.add(dt)
+            dfs.add(df)
+        verdicts = {ground(dt, df) for dt in dts for df in dfs}
         if len(verdicts) > 1:
             return Robustness.MARGINAL, "ground"
         if verdicts != {Verdict.LANDMARK}:
@@ -210,7 +218,7 @@ def part_robustness(contour: np.ndarray, pd: Detection, region: Detection, w: in
              for k, (q, lim, lower) in part_tests(pd.bbox, pd.shape.elongation, region.bbox, p, cfg).items()}
     if any(v < 0 for v in bands.values()):
         return ""
-    verdict, why = robustness(pd, w, h, p, cfg, m, edge_px, ground)
+    verdict, why = robustness(pd, w, h, p, cfg, m, edge_px, ground, contour)
     if verdict is Robustness.MARGINAL:
         return why
     if verdict is Robustness.SPLIT or not pd.is_landmark:
@@ -223,6 +231,56 @@ def part_robustness(contour: np.ndarray, pd: Detection, region: Detection, w: in
     return next((k for k, v in bands.items() if v == 0), "")
 
 
+def opened(contour: np.ndarray, bbox, k: int) -> np.ndarray:
+    """The region of `contour` (filled, in its bounding box `bbox`) under a k×k opening: without its parts
+    narrower than `k` px."""
+    x, y, bw, bh = bbox
+    m = np.zeros((bh, bw), np.uint8)
+    cv2.drawContours(m, [contour], -1, 255, thickness=cv2.FILLED, offset=(-x, -y))
+    # Outside the box is outside the region (OpenCV's default border would let the erosion keep
+    # every part that touches the box, and the region touches all four of its sides).
+    return cv2.morphologyEx(m, cv2.MORPH_OPEN, np.ones((k, k), np.uint8), borderType=cv2.BORDER_CONSTANT,
+                            borderValue=0)
+
+
+def thin_ends(contour: np.ndarray, bbox, k: int) -> tuple[float, float]:
+    """How far [px] the region's top and foot move (down positive) when its parts narrower than `k` px go.
+
+    A thin part (a sliver of a landmark beside an occluder, a stalk) may be
+    joined to the region in one mask and apart, or gone, in the other: at
+    level 1 the reduced mask kept 11 px of a landmark's 4 px wide sliver below
+    a box hiding its foot that the full-resolution mask had cut off, and the
+    ground prior's foot moved with it (a 7×7 opening removes that sliver). ``(0, 0)`` when the opening leaves
+    nothing (the whole region is thin).
+    """
+    rows = np.flatnonzero(opened(contour, bbox, k).any(axis=1))
+    if rows.size == 0:
+        return 0.0, 0.0
+    return float(rows[0]), float(rows[-1] + 1 - bbox[3])
+
+
+def raw_apart(contour: np.ndarray, bbox, hsv: np.ndarray, profile: LandmarkProfile, cfg: RecognizerConfig,
+              min_px: float) -> bool:
+    """Whether the region's own full-resolution pixels, thresholded and median-filtered as in steps 2–3 but
+    not smoothed, fall into two parts of at least `min_px`.
+
+    The reduced image's smoothing mixes two green objects' colours across a
+    narrow dark seam between them (a landmark standing on a ball, two
+    landmarks side by side), which the full-resolution pipeline keeps: its
+    mask has two regions where the reduced one has one, and each is decided
+    on its own. The raw pixels keep the seam; when they part the region into
+    two candidate-sized pieces the decision is re-decided.
+    """
+    x, y, bw, bh = bbox
+    region = np.zeros((bh, bw), np.uint8)
+    cv2.drawContours(region, [contour], -1, 255, thickness=cv2.FILLED, offset=(-x, -y))
+    raw = threshold_hsv(np.ascontiguousarray(hsv[y:y + bh, x:x + bw]), profile)
+    if cfg.median_ksize > 1:
+        raw = cv2.medianBlur(raw, cfg.median_ksize)
+    _, _, stats, _ = cv2.connectedComponentsWithStats(cv2.bitwise_and(raw, region), connectivity=8)
+    return int(np.count_nonzero(stats[1:, cv2.CC_STAT_AREA] >= min_px)) >= 2
+
+
 def maybe_merged(contour: np.ndarray, bbox, k: int, min_px: float) -> bool:
     """Whether a region falls apart into two of at least `min_px` under a k×k opening.
 
@@ -231,11 +289,7 @@ def maybe_merged(contour: np.ndarray, bbox, k: int, min_px: float) -> bool:
     the full-resolution pipeline may see two candidates (and a landmark) where
     the reduced one sees one.
     """
-    x, y, bw, bh = bbox
-    m = np.zeros((bh, bw), np.uint8)
-    cv2.drawContours(m, [contour], -1, 255, thickness=cv2.FILLED, offset=(-x, -y))
-    opened = cv2.morphologyEx(m, cv2.MORPH_OPEN, np.ones((k, k), np.uint8))
-    _, _, stats, _ = cv2.connectedComponentsWithStats(opened, connectivity=8)
+    _, _, stats, _ = cv2.connectedComponentsWithStats(opened(contour, bbox, k), connectivity=8)
     return int(np.count_nonzero(stats[1:, cv2.CC_STAT_AREA] >= min_px)) >= 2
 
 

@@ -27,7 +27,7 @@ from .features import color_features, compare_features, interior, shape_features
 from .frames import as_camera_image, rays
 from .ground import below_horizon, camera_height, floor_exclusion, foot_in_floor, ground_verdict
 from .profile import LandmarkProfile, default_profile
-from .recheck import Robustness, maybe_merged, part_robustness, recheck, robustness
+from .recheck import Robustness, maybe_merged, part_robustness, raw_apart, recheck, robustness
 from .segmentation import segment, threshold_hsv, upsample
 from .split import landmark_shaped, part_accepted, split_at_steps, split_vertical
 
@@ -131,14 +131,17 @@ class LandmarkRecognizer:
                 log.debug("split a candidate at %s into %d parts", d.bbox, len(pdets))
             why = ""
             if margin is not None:
-                verdict, why = robustness(d, w, h, frame.profile, self.config, margin, edge_px, self._ground(frame, d))
+                verdict, why = robustness(d, w, h, frame.profile, self.config, margin, edge_px, self._ground(frame, d),
+                                         c)
                 if verdict is Robustness.SPLIT:
                     why = split_why
                 why = why or step_why
-                if not why and not pdets and not d.is_landmark and not d.verdict.is_area:
-                    # A clear reject may be two regions the reduced mask's wider rim bridged.
+                if not why and not pdets and not d.verdict.is_area:
+                    # A clear decision may be on two regions the reduced mask's wider rim, or its
+                    # smoothing across a dark seam, bridged.
                     min_px = (1.0 - margin) * frame.profile.min_area_frac * w * h
-                    if maybe_merged(c, d.bbox, 2 * edge_px + 1, min_px):
+                    if ((not d.is_landmark and maybe_merged(c, d.bbox, 2 * edge_px + 1, min_px))
+                            or raw_apart(c, d.bbox, hsv, frame.profile, self.config, min_px)):
                         why = "possibly merged"
             out.append((c, pdets if pdets else [(c, d)], why))
         return out
@@ -203,9 +206,9 @@ class LandmarkRecognizer:
         pdets = [(p, self._candidate(p, pm, hsv, frame)) for p, pm in ((p, cv2.moments(p)) for p in parts)
                  if pm["m00"] >= min_area]
         if margin is not None:
-            for _, pd in pdets:
+            for p, pd in pdets:
                 verdict, pwhy = robustness(pd, w, h, frame.profile, self.config, margin, edge_px,
-                                           self._ground(frame, pd))
+                                           self._ground(frame, pd), p)
                 why = why or (pwhy if verdict is Robustness.MARGINAL else "")
         # The cut explains the region only as landmarks side by side: two of its parts are, or every
         # part of a landmark's size is one (a plant or a bush cut into strips is not: it stays one

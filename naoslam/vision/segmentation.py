@@ -1,13 +1,17 @@
 """Steps 1–3 of the paper's §3.1 pipeline: mean-shift, HSV thresholds, median filter.
 
 Mean-shift at full VGA is the expensive step (about 90 ms of CPU on one core
-here; the paper needed 3 s per recognition on the robot).
-:class:`~naoslam.vision.RecognizerConfig` therefore runs steps 1–2 at a
-reduced pyramid level (default 1: 320×240 for VGA, the spatial radius scaled
-accordingly) and only inside the boxes where the raw image is near the
-thresholds (mean-shift moves a colour by about its colour radius, so nothing
-else can pass them, :func:`candidate_boxes`); the binary mask is mapped back
-to full resolution (:func:`upsample`) and the later steps run there.
+here on realistic frames; the paper needed 3 s per recognition on the robot).
+:class:`~naoslam.vision.RecognizerConfig` therefore runs step 2 at a reduced
+pyramid level (default 1: 320×240 for VGA) on the pyramid image itself, whose
+Gaussian stands in for mean-shift's smoothing (``reduced_meanshift`` off);
+the binary mask is mapped back to full resolution (:func:`upsample`) and the
+later steps run there. Mean-shift itself runs where a decision is marginal,
+in the reference steps that re-decide it (:mod:`naoslam.vision.recheck`).
+With ``reduced_meanshift`` on, mean-shift runs at the reduced level (the
+spatial radius scaled accordingly) and only inside the boxes where the raw
+image is near the thresholds (mean-shift moves a colour by about its colour
+radius, so nothing else can pass them, :func:`candidate_boxes`).
 """
 from __future__ import annotations
 
@@ -21,7 +25,7 @@ from .config import RecognizerConfig
 from .frames import check_bgr
 from .profile import LandmarkProfile
 
-__all__ = ["threshold_hsv", "binary_median", "segment", "meanshift", "candidate_boxes", "upsample", "effective_level"]
+__all__ = ["threshold_hsv", "binary_median", "segment", "reduced", "meanshift", "candidate_boxes", "upsample", "effective_level"]
 
 
 def threshold_hsv(hsv: np.ndarray, profile: LandmarkProfile) -> np.ndarray:
@@ -93,6 +97,15 @@ def candidate_boxes(small: np.ndarray, profile: LandmarkProfile, config: Recogni
     return boxes, coarse
 
 
+def reduced(bgr: np.ndarray, config: RecognizerConfig) -> tuple[np.ndarray, int]:
+    """`bgr` at the configured pyramid level (``cv2.pyrDown`` repeated) and the level used."""
+    lvl = effective_level(bgr.shape, config.pyramid_level)
+    small = bgr
+    for _ in range(lvl):
+        small = cv2.pyrDown(small)
+    return small, lvl
+
+
 def meanshift(bgr: np.ndarray, config: RecognizerConfig, profile: LandmarkProfile | None = None,
               exclude: np.ndarray | None = None):
     """Step 1 at the configured pyramid level: (segmented reduced image, level used, ROI mask or None).
@@ -101,10 +114,7 @@ def meanshift(bgr: np.ndarray, config: RecognizerConfig, profile: LandmarkProfil
     (padded so each window sees its whole neighbourhood); the rest of the
     returned image is the raw reduced image and the ROI mask is 0 there.
     """
-    lvl = effective_level(bgr.shape, config.pyramid_level)
-    small = bgr
-    for _ in range(lvl):
-        small = cv2.pyrDown(small)
+    small, lvl = reduced(bgr, config)
     sp = max(1.0, config.spatial_radius_px / 2**lvl)
     sr = config.color_radius
     if profile is None or not config.roi:
@@ -149,15 +159,20 @@ def segment(bgr: np.ndarray, profile: LandmarkProfile, config: RecognizerConfig 
     """Steps 1–3: ``(mask, segmented, level)``.
 
     ``mask`` is the full-resolution binary image (uint8 0/255) after the
-    median filter; ``segmented`` the mean-shift result at the pyramid `level`
-    it ran at (``2**level`` times smaller than `bgr`; outside the ROI boxes,
-    when those are used, the raw reduced image). `exclude` (uint8, 255 where
-    excluded, the frame's size) is taken out of the mask before the median
-    filter: the floor's own colour (:mod:`naoslam.vision.ground`).
+    median filter; ``segmented`` the image thresholded, at the pyramid
+    `level` it was made at (``2**level`` times smaller than `bgr`): the
+    mean-shift result, or at a level above 0 without
+    ``config.reduced_meanshift`` the pyramid image itself (outside the ROI
+    boxes, when those are used, the raw reduced image). `exclude` (uint8, 255
+    where excluded, the frame's size) is taken out of the mask before the
+    median filter: the floor's own colour (:mod:`naoslam.vision.ground`).
     """
     bgr = check_bgr(bgr, "bgr")
     h, w = bgr.shape[:2]
-    seg, lvl, roi = meanshift(bgr, config, profile, exclude)
+    if config.reduced_meanshift or effective_level(bgr.shape, config.pyramid_level) == 0:
+        seg, lvl, roi = meanshift(bgr, config, profile, exclude)
+    else:
+        (seg, lvl), roi = reduced(bgr, config), None
     mask = threshold_hsv(cv2.cvtColor(seg, cv2.COLOR_BGR2HSV), profile)
     if roi is not None:
         mask = cv2.bitwise_and(mask, roi)
