@@ -44,9 +44,10 @@ floor's shadows (the same hue and saturation at less light: a landmark's
 shadow on a green carpet merged with its foot) go too. A landmark of
 another shade of green then no longer merges with the floor it stands on;
 one of exactly the floor's colour cannot be told from it by colour (use
-another colour or learn a profile). Cost: one linear map per pixel for the
-horizon and one ``cv2.inRange`` over the frame, about 1–2 ms at VGA on one
-core; nothing when the floor is not landmark-coloured.
+another colour or learn a profile). Cost: the horizon and the profile's
+thresholds in the bottom band only when the floor is not landmark-coloured
+(about 0.1 ms at VGA on one core); else also one linear map per pixel for the
+horizon, one ``cv2.inRange`` below it and the median, about 1 ms.
 """
 from __future__ import annotations
 
@@ -58,6 +59,7 @@ import numpy as np
 from ..robot import CameraImage
 from .config import RecognizerConfig
 from .detection import Verdict
+from .features import median_of_counts
 from .profile import LandmarkProfile
 from .segmentation import binary_median, threshold_hsv
 
@@ -72,33 +74,37 @@ def camera_height(cam: CameraImage, cfg: RecognizerConfig) -> float | None:
     return z if cfg.min_camera_height_m <= z <= _MAX_CAMERA_HEIGHT_M else None
 
 
-def below_horizon(cam: CameraImage) -> np.ndarray:
-    """Boolean (H, W): the pixels whose ray points below the horizon (down to the floor)."""
+def below_horizon(cam: CameraImage, first_row: int = 0) -> np.ndarray:
+    """Boolean (H − first_row, W): the pixels of rows `first_row` .. H−1 whose ray points below the
+    horizon (down to the floor)."""
     h, w = cam.bgr.shape[:2]
     m = cam.optical_to_robot()
     a, b, c = m[2]
     col = a * (np.arange(w, dtype=np.float64) - cam.cx) / cam.fx
-    row = b * (np.arange(h, dtype=np.float64) - cam.cy) / cam.fy + c
+    row = b * (np.arange(first_row, h, dtype=np.float64) - cam.cy) / cam.fy + c
     # row + col < 0 as col < -row: the same booleans (a rounded sum keeps its exact sum's sign)
     # without an (H, W) float64 sum.
     return col[np.newaxis, :] < -row[:, np.newaxis]
 
 
 def ground_figures(cam: CameraImage, bbox, u: float, z_c: float, dy_top: float = 0.0,
-                   dy_foot: float = 0.0) -> tuple[float, float, float] | None:
+                   dy_foot: float = 0.0, ray=None) -> tuple[float, float, float] | None:
     """(depression of the foot's ray [rad], range of the foot ρ [m], height of the top [m]) of a box.
 
     The foot is the box's bottom edge at column `u`, the top its top edge;
     `dy_top`, `dy_foot` move them [px] (to probe how marginal a decision is).
-    None when the foot is at or above the horizon (no range).
+    None when the foot is at or above the horizon (no range). `ray(u, v)`
+    gives the pixel rays (``cam.pixel_ray_robot`` when None; a caller probing
+    several offsets passes a memoised one).
     """
+    ray = cam.pixel_ray_robot if ray is None else ray
     x, y, bw, bh = bbox
-    foot = cam.pixel_ray_robot(u, y + bh + dy_foot)
+    foot = ray(u, y + bh + dy_foot)
     depression = math.asin(max(-1.0, min(1.0, -foot[2])))
     if foot[2] >= 0.0:
         return depression, math.inf, math.nan
     rho = z_c * math.hypot(foot[0], foot[1]) / -foot[2]
-    top = cam.pixel_ray_robot(u, y + dy_top)
+    top = ray(u, y + dy_top)
     horiz = math.hypot(top[0], top[1])
     height = z_c + rho * top[2] / horiz if horiz > 1e-9 else math.inf
     return depression, rho, height
@@ -115,20 +121,20 @@ def foot_in_floor(exclude: np.ndarray | None, bbox, rows: int = 3) -> bool:
 
 def ground_verdict(cam: CameraImage, bbox, u: float, angular_width_rad: float, z_c: float, p: LandmarkProfile,
                    cfg: RecognizerConfig, dy_top: float = 0.0, dy_foot: float = 0.0,
-                   foot_hidden: bool = False) -> tuple[Verdict, str]:
+                   foot_hidden: bool = False, ray=None) -> tuple[Verdict, str]:
     """The ground-plane prior on one candidate: ``(Verdict.LANDMARK, "")`` or the test it fails (see the module).
 
     `foot_hidden`: the floor's colour lies right below the box
     (:func:`foot_in_floor`). A box whose bottom then is at the horizon is the
     upper part of something whose lower part has the floor's colour (the
     exclusion stops at the horizon): its foot is unknown, as if cut by the
-    frame, and it is not tested.
+    frame, and it is not tested. `ray`: as in :func:`ground_figures`.
     """
     h = cam.bgr.shape[0]
     x, y, bw, bh = bbox
     if y + bh >= h - 1:
         return Verdict.LANDMARK, ""  # the foot is below the frame: no range from it
-    depression, rho, height = ground_figures(cam, bbox, u, z_c, dy_top, dy_foot)
+    depression, rho, height = ground_figures(cam, bbox, u, z_c, dy_top, dy_foot, ray)
     if foot_hidden and abs(depression) <= cfg.horizon_margin_rad + math.atan(cfg.hidden_foot_px / cam.fy):
         return Verdict.LANDMARK, ""
     if depression <= cfg.horizon_margin_rad:
@@ -147,23 +153,15 @@ def ground_verdict(cam: CameraImage, bbox, u: float, angular_width_rad: float, z
     return Verdict.LANDMARK, ""
 
 
-def _median_of_counts(counts: np.ndarray) -> float:
-    """``np.median`` of the integers 0, 1, ... taken ``counts[v]`` times each (the mean of the two middle
-    ones for an even count)."""
-    cum = np.cumsum(counts)
-    n = int(cum[-1])
+def floor_exclusion(hsv: np.ndarray, cam: CameraImage, p: LandmarkProfile, cfg: RecognizerConfig):
+    """uint8 (H, W) mask (255) of the floor-coloured pixels below the horizon, or None (see the module).
 
-    def kth(k: int) -> int:  # the k-th smallest (from 0): the first value whose running count exceeds k
-        return int(np.searchsorted(cum, k, side="right"))
-
-    return float(kth(n // 2)) if n % 2 else (kth(n // 2 - 1) + kth(n // 2)) / 2.0
-
-
-def floor_exclusion(hsv: np.ndarray, below: np.ndarray, p: LandmarkProfile, cfg: RecognizerConfig):
-    """uint8 (H, W) mask (255) of the floor-coloured pixels below the horizon, or None (see the module)."""
+    `hsv` is the frame `cam` in OpenCV HSV; `cam` gives the horizon (:func:`below_horizon`).
+    """
     h = hsv.shape[0]
     r0 = int(round(h * (1.0 - cfg.floor_band_frac)))
-    band_below = below[r0:]
+    # The band's rows first: most frames' floors are not landmark-coloured, and the band tells.
+    band_below = below_horizon(cam, r0)
     n_below = int(np.count_nonzero(band_below))
     if n_below < 0.2 * band_below.size:
         return None
@@ -175,15 +173,17 @@ def floor_exclusion(hsv: np.ndarray, below: np.ndarray, p: LandmarkProfile, cfg:
         cols = slice(q * w // 4, (q + 1) * w // 4)
         if np.count_nonzero(inside[:, cols]) < cfg.floor_min_frac * max(1, np.count_nonzero(band_below[:, cols])):
             return None
-    # The floor's colour from all its pixels (a floor straddling a threshold is one floor).
-    px = band[band_below][::4].astype(np.int64)
+    # The floor's colour from all its pixels (a floor straddling a threshold is one floor): every
+    # 4th of them in raster order, gathered by index (not a masked copy of the whole band), one
+    # channel a row.
+    px = band.reshape(-1, 3)[np.flatnonzero(band_below)[::4]].T.astype(np.int64, order="C")
     # Hue turned so that the profile's hue centre sits mid-scale: no wrap inside a hue band.
     shift = int(round(90.0 - p.hue_centre))
-    px[:, 0] = np.mod(px[:, 0] + shift, 180)
+    px[0] = np.mod(px[0] + shift, 180)
     # Medians of small integers (and of twice the deviations from a median, integers too) from
     # their counts: np.median's values, without sorting the pixels.
-    med = np.array([_median_of_counts(np.bincount(px[:, c])) for c in range(3)])
-    mad = np.array([_median_of_counts(np.bincount(np.abs(2 * px[:, c] - int(2 * med[c])))) / 2.0
+    med = np.array([median_of_counts(np.bincount(px[c])) for c in range(3)])
+    mad = np.array([median_of_counts(np.bincount(np.abs(2 * px[c] - int(2 * med[c])))) / 2.0
                     for c in range(3)]) * 1.4826
     half = np.maximum(cfg.floor_k * mad, np.asarray(cfg.floor_min_halfwidth, dtype=np.float64))
     lo, hi = med - half, med + half
@@ -195,14 +195,19 @@ def floor_exclusion(hsv: np.ndarray, below: np.ndarray, p: LandmarkProfile, cfg:
     # The turned hue box back on the 0-180 scale (through 0 when it wraps): no turned copy of the frame.
     h_lo, h_hi = int(lo[0] - shift) % 180, int(hi[0] - shift) % 180
     sv_lo, sv_hi = (float(lo[1]), float(lo[2])), (float(hi[1]), float(hi[2]))
+    # Nothing above the horizon's highest row is floor: the box is tested from there down.
+    below = below_horizon(cam)
+    top = int(np.argmax(below.any(axis=1)))
+    sub = hsv[top:]
     if hi[0] - lo[0] >= 179:
-        out = cv2.inRange(hsv, (0.0, *sv_lo), (179.0, *sv_hi))
+        box = cv2.inRange(sub, (0.0, *sv_lo), (179.0, *sv_hi))
     elif h_lo <= h_hi:
-        out = cv2.inRange(hsv, (float(h_lo), *sv_lo), (float(h_hi), *sv_hi))
+        box = cv2.inRange(sub, (float(h_lo), *sv_lo), (float(h_hi), *sv_hi))
     else:
-        out = cv2.bitwise_or(cv2.inRange(hsv, (float(h_lo), *sv_lo), (179.0, *sv_hi)),
-                             cv2.inRange(hsv, (0.0, *sv_lo), (float(h_hi), *sv_hi)))
-    out = cv2.bitwise_and(out, out, mask=below.view(np.uint8))
+        box = cv2.bitwise_or(cv2.inRange(sub, (float(h_lo), *sv_lo), (179.0, *sv_hi)),
+                             cv2.inRange(sub, (0.0, *sv_lo), (float(h_hi), *sv_hi)))
+    out = np.zeros(hsv.shape[:2], np.uint8)
+    out[top:] = cv2.bitwise_and(box, box, mask=below[top:].view(np.uint8))
     # The floor's texture leaves isolated pixels outside the box; the median (the mask's own
     # step 3 filter) closes them, so they neither start candidates nor mean-shift boxes.
     k = cfg.floor_median_ksize
@@ -210,7 +215,7 @@ def floor_exclusion(hsv: np.ndarray, below: np.ndarray, p: LandmarkProfile, cfg:
         return out
     # Only the rows from a few above the first floor pixel down: above, the mask is 0 and stays 0
     # (the same result as filtering the whole frame).
-    rows = np.nonzero(out.any(axis=1))[0]
+    rows = top + np.nonzero(out[top:].any(axis=1))[0]
     if rows.size == 0:
         return out
     r = max(0, int(rows[0]) - k)

@@ -40,7 +40,7 @@ from .config import RecognizerConfig
 from .detection import Detection, Verdict
 from .profile import LandmarkProfile
 from .segmentation import segment, threshold_hsv
-from .split import part_tests
+from .split import part_tests, region_mask
 
 __all__ = ["Robustness", "robustness", "part_robustness", "maybe_merged", "raw_apart", "opened", "thin_ends", "recheck", "band",
            "margin"]
@@ -234,9 +234,7 @@ def part_robustness(contour: np.ndarray, pd: Detection, region: Detection, w: in
 def opened(contour: np.ndarray, bbox, k: int) -> np.ndarray:
     """The region of `contour` (filled, in its bounding box `bbox`) under a k×k opening: without its parts
     narrower than `k` px."""
-    x, y, bw, bh = bbox
-    m = np.zeros((bh, bw), np.uint8)
-    cv2.drawContours(m, [contour], -1, 255, thickness=cv2.FILLED, offset=(-x, -y))
+    m = region_mask(contour, bbox)
     # Outside the box is outside the region (OpenCV's default border would let the erosion keep
     # every part that touches the box, and the region touches all four of its sides).
     return cv2.morphologyEx(m, cv2.MORPH_OPEN, np.ones((k, k), np.uint8), borderType=cv2.BORDER_CONSTANT,
@@ -272,8 +270,7 @@ def raw_apart(contour: np.ndarray, bbox, hsv: np.ndarray, profile: LandmarkProfi
     two candidate-sized pieces the decision is re-decided.
     """
     x, y, bw, bh = bbox
-    region = np.zeros((bh, bw), np.uint8)
-    cv2.drawContours(region, [contour], -1, 255, thickness=cv2.FILLED, offset=(-x, -y))
+    region = region_mask(contour, bbox)
     raw = threshold_hsv(np.ascontiguousarray(hsv[y:y + bh, x:x + bw]), profile)
     if cfg.median_ksize > 1:
         raw = cv2.medianBlur(raw, cfg.median_ksize)

@@ -11,6 +11,7 @@ marginal decisions are re-decided by the reference steps
 """
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from dataclasses import replace
@@ -22,14 +23,14 @@ import numpy as np
 from ..robot import CameraImage
 from .config import RecognizerConfig
 from .detection import Detection, Recognition, Verdict, render_debug, shape_verdict
-from .exposure import adapt_to_exposure
+from .exposure import adapt_to_exposure, exposure_v_min
 from .features import color_features, compare_features, interior, shape_features
-from .frames import as_camera_image, rays
-from .ground import below_horizon, camera_height, floor_exclusion, foot_in_floor, ground_verdict
+from .frames import as_camera_image
+from .ground import camera_height, floor_exclusion, foot_in_floor, ground_verdict
 from .profile import LandmarkProfile, default_profile
 from .recheck import Robustness, maybe_merged, part_robustness, raw_apart, recheck, robustness
 from .segmentation import segment, threshold_hsv, upsample
-from .split import landmark_shaped, part_accepted, split_at_steps, split_vertical
+from .split import landmark_shaped, part_accepted, region_mask, split_at_steps, vertical_parts
 
 __all__ = ["LandmarkRecognizer"]
 
@@ -63,6 +64,8 @@ class LandmarkRecognizer:
             raise ValueError(f"config must be a RecognizerConfig, got {type(config).__name__}")
         self.profile = profile if profile is not None else default_profile()
         self.config = config if config is not None else RecognizerConfig()
+        # The profile's exposure-adapted copies by V threshold (see _exposure_profile).
+        self._adapted: tuple[LandmarkProfile, dict[int, LandmarkProfile]] = (self.profile, {})
 
     def detect(self, image) -> list[Detection]:
         """Every candidate in `image` (a :class:`CameraImage` or an H×W×3 uint8 BGR array),
@@ -75,10 +78,10 @@ class LandmarkRecognizer:
         bgr = cam.bgr
         h, w = bgr.shape[:2]
         hsv = cv2.cvtColor(bgr, cv2.COLOR_BGR2HSV)
-        prof = adapt_to_exposure(hsv, self.profile, self.config)
+        prof = self._exposure_profile(hsv)
         exclude = None
         if self.config.floor_model and camera_height(cam, self.config) is not None:
-            exclude = floor_exclusion(hsv, below_horizon(cam), prof, self.config)
+            exclude = floor_exclusion(hsv, cam, prof, self.config)
         mask, seg, lvl = segment(bgr, prof, self.config, exclude)
         contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
         min_area = max(self.config.min_candidate_area_px, 1e-9)
@@ -105,12 +108,30 @@ class LandmarkRecognizer:
         log.debug("%d candidates, %d landmarks", len(dets), sum(d.is_landmark for d in dets))
         return rec
 
+    def _exposure_profile(self, hsv) -> LandmarkProfile:
+        """The profile with this frame's V threshold (:func:`~naoslam.vision.exposure.adapt_to_exposure`).
+
+        The copy for each threshold is kept and reused: a frame's exposure estimate costs less than a
+        new profile's validation, and a kept copy keeps what it computed once
+        (``LandmarkProfile.comparison_reference``).
+        """
+        base, copies = self._adapted
+        if base is not self.profile:  # the profile was replaced: its copies go
+            base, copies = self.profile, {}
+            self._adapted = (base, copies)
+        v_min = exposure_v_min(hsv, base, self.config)
+        if v_min == base.v_min:
+            return base
+        if v_min not in copies:
+            copies[v_min] = adapt_to_exposure(hsv, base, self.config)
+        return copies[v_min]
+
     def _decide(self, contours, hsv, frame: "_Frame", min_area, margin, edge_px):
         """Per candidate contour: ``(contour, [(contour, Detection)], why)``.
 
         The list holds the candidate's detection, or the parts it was split
         into; `why` names the quantity that makes the decision marginal
-        (:func:`_robustness`), "" when it is not or `margin` is None.
+        (:func:`~naoslam.vision.recheck.robustness`), "" when it is not or `margin` is None.
         """
         h, w = hsv.shape[:2]
         out = []
@@ -119,6 +140,15 @@ class LandmarkRecognizer:
             if float(m["m00"]) < min_area:
                 continue
             d = self._candidate(c, m, hsv, frame)
+            verdict, why = Robustness.ROBUST, ""
+            if margin is not None:
+                verdict, why = robustness(d, w, h, frame.profile, self.config, margin, edge_px, self._ground(frame, d),
+                                         c)
+                if verdict is Robustness.MARGINAL:
+                    # Re-decided whole by the reference steps (recheck replaces every detection of a
+                    # marginal candidate's region): the parts it splits into here would be dropped.
+                    out.append((c, [(c, d)], why))
+                    continue
             pdets, split_why = None, ""
             if self.config.split_merged:
                 pdets, split_why = self._split(c, d, hsv, frame, min_area, margin, edge_px)
@@ -129,10 +159,7 @@ class LandmarkRecognizer:
                 pdets, step_why = self._step_split(c, d, hsv, frame, min_area, margin, edge_px)
             if pdets:
                 log.debug("split a candidate at %s into %d parts", d.bbox, len(pdets))
-            why = ""
             if margin is not None:
-                verdict, why = robustness(d, w, h, frame.profile, self.config, margin, edge_px, self._ground(frame, d),
-                                         c)
                 if verdict is Robustness.SPLIT:
                     why = split_why
                 why = why or step_why
@@ -152,31 +179,25 @@ class LandmarkRecognizer:
         if not d.verdict.is_shape:
             return None, ""
         h, w = hsv.shape[:2]
-        raw = None
-        if margin is not None:
+        x, y, bw, bh = d.bbox
+        region = region_mask(contour, d.bbox)
+
+        @functools.cache
+        def raw() -> np.ndarray:
             # The raw pixels' threshold keeps the thin dark seams (between a ball and the box
             # it sits on) that full-resolution mean-shift keeps and the reduced level blurs away.
-            x, y, bw, bh = d.bbox
-            raw = threshold_hsv(np.ascontiguousarray(hsv[y:y + bh, x:x + bw]), frame.profile)
-            if self.config.median_ksize > 1:
-                raw = cv2.medianBlur(raw, self.config.median_ksize)
+            m = threshold_hsv(np.ascontiguousarray(hsv[y:y + bh, x:x + bw]), frame.profile)
+            return cv2.medianBlur(m, self.config.median_ksize) if self.config.median_ksize > 1 else m
+
         # Ever taller vertical openings: the first that frees a landmark wins.
         for frac in self.config.split_runs:
-            parts = [(p, cv2.moments(p)) for p in split_vertical(contour, d.bbox, frac)]
-            pdets = [(p, self._candidate(p, pm, hsv, frame)) for p, pm in parts if pm["m00"] >= min_area]
+            run = max(3, int(frac * bh))
+            parts = vertical_parts(region, d.bbox, run)
+            pdets = [(p, self._candidate(p, pm, hsv, frame)) for p, pm in ((p, cv2.moments(p)) for p in parts)
+                     if pm["m00"] >= min_area]
             why = ""
             if margin is not None:
-                # The split's own thresholds (the line's length, the bridges the narrow opening
-                # cuts) meet a mask a rim offset wider than the full-resolution one: the split
-                # is marginal when a longer or shorter line, or a thinner region, changes how
-                # many parts have a landmark's shape.
-                run = max(3, int(frac * d.bbox[3]))
-                delta = int(math.ceil(self.config.recheck_rim_px * edge_px))
-                variants = ((run, 0, None), (max(3, run - delta), 0, None), (run + delta, 0, None), (run, 1, None),
-                            (run, 2, None), (run, 0, raw))
-                shaped = {landmark_shaped(split_vertical(contour, d.bbox, frac, r, erode_px=e, within=wm), d.bbox,
-                                          frame.profile, self.config, min_area, w, h) for r, e, wm in variants}
-                if len(shaped) > 1:
+                if self._split_threshold_marginal(region, raw, parts, run, d, hsv, frame, min_area, edge_px):
                     why = "a split threshold"
                 for p, pd in pdets:
                     why = why or part_robustness(p, pd, d, w, h, frame.profile, self.config, margin, edge_px,
@@ -192,6 +213,31 @@ class LandmarkRecognizer:
             if found:
                 return pdets, ""
         return None, ""
+
+    def _split_threshold_marginal(self, region, raw, parts, run: int, d: Detection, hsv, frame: "_Frame",
+                                  min_area, edge_px) -> bool:
+        """Whether the split of `region` (:func:`~naoslam.vision.split.region_mask` of `d`) by a `run` px line
+        into `parts` is marginal; ``raw()`` gives the raw pixels' threshold in `d`'s box.
+
+        The split's own thresholds (the line's length, the bridges the narrow opening cuts) meet a mask a
+        rim offset wider than the full-resolution one: the split is marginal when a longer or shorter line,
+        or a thinner region, or the region restricted to the raw pixels' threshold, changes how many parts
+        have a landmark's shape. The variants are tried until one does (the answer is then known).
+        """
+        h, w = hsv.shape[:2]
+        cfg = self.config
+
+        def shaped(ps) -> int:
+            return landmark_shaped(ps, d.bbox, frame.profile, cfg, min_area, w, h)
+
+        delta = int(math.ceil(cfg.recheck_rim_px * edge_px))
+        variants = (lambda: vertical_parts(region, d.bbox, max(3, run - delta)),
+                    lambda: vertical_parts(region, d.bbox, run + delta),
+                    lambda: vertical_parts(region, d.bbox, run, erode_px=1),
+                    lambda: vertical_parts(region, d.bbox, run, erode_px=2),
+                    lambda: vertical_parts(region, d.bbox, run, within=raw()))
+        n = shaped(parts)
+        return any(shaped(v()) != n for v in variants)
 
     def _step_split(self, contour, d: Detection, hsv, frame: "_Frame", min_area, margin=None, edge_px=1):
         """Parts of a candidate cut at its nested steps (:func:`naoslam.vision.split.split_at_steps`) when one
@@ -231,8 +277,10 @@ class LandmarkRecognizer:
         if z_c is None:
             return None
         hidden = foot_in_floor(frame.exclude, d.bbox)
+        # The probes move the top and the foot by a few offsets each: their rays are reused.
+        ray = functools.lru_cache(maxsize=None)(frame.cam.pixel_ray_robot)
         return lambda dt, df: ground_verdict(frame.cam, d.bbox, d.centroid_px[0], d.angular_width_rad, z_c,
-                                             frame.profile, self.config, dt, df, hidden)[0]
+                                             frame.profile, self.config, dt, df, hidden, ray)[0]
 
     def _candidate(self, contour, m, hsv, frame: "_Frame") -> Detection:
         cam = frame.cam
@@ -249,9 +297,10 @@ class LandmarkRecognizer:
         feat = color_features(hsv[y:y + bh, x:x + bw], roi_mask, frame.profile.hist_bins, frame.profile.hue_centre)
         score, _, _ = compare_features(feat, frame.profile)
         verdict, reason = shape_verdict(shape, area / (w * h), frame.profile)
-        r = rays(cam, np.array([[u, v], [x, v], [x + bw, v]], dtype=float))
-        bearing = math.atan2(r[0, 1], r[0, 0])
-        width = math.acos(float(np.clip(r[1] @ r[2], -1.0, 1.0)))
+        r = cam.pixel_ray_robot(u, v)
+        bearing = math.atan2(r[1], r[0])
+        left, right = cam.pixel_ray_robot(float(x), v), cam.pixel_ray_robot(float(x + bw), v)
+        width = math.acos(min(1.0, max(-1.0, float(left @ right))))
         z_c = camera_height(cam, self.config) if self.config.ground_prior else None
         if verdict is Verdict.LANDMARK and z_c is not None:
             verdict, reason = ground_verdict(cam, (x, y, bw, bh), float(u), width, z_c, frame.profile, self.config,

@@ -8,6 +8,8 @@ keeps the columns of a region whose runs are long enough, and
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
 import cv2
 import numpy as np
 
@@ -16,8 +18,24 @@ from .detection import Verdict, shape_verdict
 from .features import shape_features
 from .profile import LandmarkProfile
 
-__all__ = ["split_vertical", "part_tests", "part_accepted", "landmark_shaped", "column_spans", "step_jumps",
+__all__ = ["region_mask", "split_vertical", "vertical_parts", "part_tests", "part_accepted", "landmark_shaped", "column_spans", "step_jumps",
            "step_cuts", "split_at_steps"]
+
+
+def region_mask(contour: np.ndarray, bbox) -> np.ndarray:
+    """The filled region of `contour` in its bbox: uint8 (h, w), 255 inside (one drawing for every split of it)."""
+    x, y, w, h = bbox
+    m = np.zeros((h, w), np.uint8)
+    cv2.drawContours(m, [contour], -1, 255, thickness=cv2.FILLED, offset=(-x, -y))
+    return m
+
+
+@lru_cache(maxsize=256)
+def _line(rows: int, cols: int) -> np.ndarray:
+    """A rows × cols structuring element of ones (the same few for every region: made once each)."""
+    k = np.ones((rows, cols), np.uint8)
+    k.setflags(write=False)
+    return k
 
 
 def split_vertical(contour: np.ndarray, bbox, min_run_frac: float = 0.35, run_px: int | None = None,
@@ -35,18 +53,23 @@ def split_vertical(contour: np.ndarray, bbox, min_run_frac: float = 0.35, run_px
     and `within` (a bbox-sized mask) restricts it (to probe how marginal a
     split is, see ``RecognizerConfig.recheck``).
     """
-    x, y, w, h = bbox
-    m = np.zeros((h, w), np.uint8)
-    cv2.drawContours(m, [contour], -1, 255, thickness=cv2.FILLED, offset=(-x, -y))
+    run = max(3, int(min_run_frac * bbox[3]) if run_px is None else int(run_px))
+    return vertical_parts(region_mask(contour, bbox), bbox, run, erode_px, within)
+
+
+def vertical_parts(region: np.ndarray, bbox, run_px: int, erode_px: int = 0,
+                   within: np.ndarray | None = None) -> list[np.ndarray]:
+    """:func:`split_vertical` of a region's filled mask in its `bbox` (:func:`region_mask`, not modified),
+    with an opening line of `run_px` (at least 3) px."""
+    m = region
     if within is not None:
         m = cv2.bitwise_and(m, within)
     if erode_px > 0:
         m = cv2.erode(m, np.ones((2 * erode_px + 1, 2 * erode_px + 1), np.uint8))
-    run = max(3, int(min_run_frac * h) if run_px is None else int(run_px))
-    opened = cv2.morphologyEx(m, cv2.MORPH_OPEN, np.ones((run, 1), np.uint8))
+    opened = cv2.morphologyEx(m, cv2.MORPH_OPEN, _line(max(3, int(run_px)), 1))
     # A narrow horizontal opening then cuts the one- or two-pixel bridges the first one leaves.
-    opened = cv2.morphologyEx(opened, cv2.MORPH_OPEN, np.ones((1, 5), np.uint8))
-    parts, _ = cv2.findContours(opened, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE, offset=(x, y))
+    opened = cv2.morphologyEx(opened, cv2.MORPH_OPEN, _line(1, 5))
+    parts, _ = cv2.findContours(opened, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE, offset=(bbox[0], bbox[1]))
     return list(parts)
 
 
@@ -92,9 +115,8 @@ def landmark_shaped(parts, region_bbox, p: LandmarkProfile, cfg: RecognizerConfi
 
 def column_spans(contour: np.ndarray, bbox) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The filled region's mask in its bbox, and per column its top and bottom row [px, in the bbox]."""
-    x, y, w, h = bbox
-    m = np.zeros((h, w), np.uint8)
-    cv2.drawContours(m, [contour], -1, 255, thickness=cv2.FILLED, offset=(-x, -y))
+    h = bbox[3]
+    m = region_mask(contour, bbox)
     on = m > 0
     any_on = on.any(axis=0)
     top = np.where(any_on, on.argmax(axis=0), h).astype(np.float64)
@@ -126,12 +148,20 @@ def step_jumps(top: np.ndarray, bottom: np.ndarray, k: int = 3) -> np.ndarray:
     if c.size == 0:
         return jumps
     # med[i]: the median of columns i .. i+k-1; the left window of column c starts at c-k, the right at c.
-    mt = np.median(np.lib.stride_tricks.sliding_window_view(top, k), axis=1)
-    mb = np.median(np.lib.stride_tricks.sliding_window_view(bottom, k), axis=1)
+    mt, mb = _window_medians(top, k), _window_medians(bottom, k)
     tl, tr, bl, br = mt[c - k], mt[c], mb[c - k], mb[c]
     dt, db = tr - tl, br - bl
     jumps[c] = np.where(dt * db < 0, np.minimum(np.abs(dt), np.abs(db)), 0.0)
     return jumps
+
+
+def _window_medians(a: np.ndarray, k: int) -> np.ndarray:
+    """``np.median`` of each window ``a[i:i + k]`` (i = 0 .. n−k), the same values: the middle one of the
+    sorted window, or the mean of the two middle ones for an even `k` (sorting k rows of n−k+1, not
+    n−k+1 windows of k one by one)."""
+    n = a.size - k + 1
+    s = np.sort(np.stack([a[i:i + n] for i in range(k)]), axis=0)
+    return s[k // 2] if k % 2 else (s[k // 2 - 1] + s[k // 2]) / 2.0
 
 
 def step_cuts(jumps: np.ndarray, min_jump: float) -> list[int]:
@@ -158,9 +188,12 @@ def split_at_steps(contour: np.ndarray, bbox, cfg: RecognizerConfig) -> tuple[li
     jumps = step_jumps(top, bottom)
     # Whether a cut exists depends on each run of jumping columns' largest jump (the flanks of a
     # blurred step only widen its cut by a column, which moves the parts' figures, tested as theirs).
-    on = np.r_[False, jumps > 0, False].astype(np.int8)
-    starts, ends = np.nonzero(np.diff(on) == 1)[0], np.nonzero(np.diff(on) == -1)[0]
-    peaks = np.array([jumps[a:b].max() for a, b in zip(starts, ends)])
+    on = np.zeros(jumps.size + 1, np.int8)
+    on[1:] = jumps > 0
+    starts = np.flatnonzero(np.diff(on) == 1)
+    # Each run's largest jump: the maximum from its start to the next run's (the columns between
+    # runs have no jump, 0, and every jump in a run is above it).
+    peaks = np.maximum.reduceat(jumps, starts) if starts.size else starts
     nearest = float(np.min(np.abs(peaks - thr))) if peaks.size else float("inf")
     cuts = step_cuts(jumps, thr)
     if not cuts:
