@@ -29,7 +29,7 @@ from .frames import as_camera_image
 from .ground import camera_height, floor_exclusion, foot_in_floor, ground_verdict
 from .profile import LandmarkProfile, default_profile
 from .recheck import Robustness, maybe_merged, part_robustness, raw_apart, recheck, robustness
-from .segmentation import segment, threshold_hsv, upsample
+from .segmentation import binary_median, segment, threshold_hsv, upsample
 from .split import landmark_shaped, part_accepted, region_mask, split_at_steps, vertical_parts
 
 __all__ = ["LandmarkRecognizer"]
@@ -187,7 +187,7 @@ class LandmarkRecognizer:
             # The raw pixels' threshold keeps the thin dark seams (between a ball and the box
             # it sits on) that full-resolution mean-shift keeps and the reduced level blurs away.
             m = threshold_hsv(np.ascontiguousarray(hsv[y:y + bh, x:x + bw]), frame.profile)
-            return cv2.medianBlur(m, self.config.median_ksize) if self.config.median_ksize > 1 else m
+            return binary_median(m, self.config.median_ksize) if self.config.median_ksize > 1 else m
 
         # Ever taller vertical openings: the first that frees a landmark wins.
         for frac in self.config.split_runs:
