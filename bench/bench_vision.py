@@ -1,8 +1,8 @@
 """Landmark recognition (``naoslam.vision``): speed, decisions and accuracy.
 
 Speed: the whole pipeline on a 640×480 frame with OpenCV on one thread, the
-default (reduced pyramid level) recogniser against the straightforward
-full-resolution pipeline (``RecognizerConfig.reference()``) in the same run;
+default (fast: no mean-shift but where a decision is marginal) recogniser against the
+full-resolution mean-shift pipeline (``RecognizerConfig.reference()``) in the same run;
 both must make the same decisions on the labelled set.
 
 Accuracy: a labelled synthetic set drawn here with OpenCV (:func:`synthetic_set`)

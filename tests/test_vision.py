@@ -466,9 +466,11 @@ def _near_square(w, h, seed=0, size=(160, 120)):
 
 
 @pytest.mark.parametrize("w, h", [(21, 26), (25, 30)])
-def test_a_borderline_candidate_is_decided_as_the_reference_decides(rec, w, h):
+def test_a_borderline_candidate_is_decided_as_the_reference_decides(w, h):
+    # At pyramid level 1 (the fast pipeline's mask a reduced pixel off the reference's).
     img = _near_square(w, h)
-    plain = LandmarkRecognizer(config=RecognizerConfig(recheck=False))
+    rec = LandmarkRecognizer(config=RecognizerConfig(pyramid_level=1))
+    plain = LandmarkRecognizer(config=RecognizerConfig(pyramid_level=1, recheck=False))
     ref = LandmarkRecognizer(config=RecognizerConfig.reference())
     (p,), (r,), (d,) = plain.detect(img), ref.detect(img), rec.detect(img)
     # The reduced mask is a little wider: its nu02/nu20 passes the 1.5 limit, the full-res one's does not.
@@ -520,18 +522,22 @@ def test_binary_median_is_medianblur_bit_for_bit():
 
 
 # -- the reduced pipeline without mean-shift (tracker issue 11, speed) -----------------------------
-def test_the_reduced_pipeline_thresholds_the_pyramid_image_unless_told_to_mean_shift():
-    from naoslam.vision.segmentation import segment
+def test_the_fast_pipeline_thresholds_the_image_as_it_is_unless_told_to_mean_shift():
+    from naoslam.vision.segmentation import segment, threshold_hsv
 
     img = camera_noise(upright(background(), 400, 120, 30, 200))
     prof = default_profile()
-    _, seg, lvl = segment(img, prof, RecognizerConfig())
-    assert lvl == 1 and np.array_equal(seg, cv2.pyrDown(img))
-    _, seg_ms, _ = segment(img, prof, RecognizerConfig(reduced_meanshift=True))
+    mask, seg, lvl = segment(img, prof, RecognizerConfig())
+    assert lvl == 0 and seg is img
+    assert np.array_equal(mask, cv2.medianBlur(threshold_hsv(cv2.cvtColor(img, cv2.COLOR_BGR2HSV), prof), 5))
+    _, seg1, lvl1 = segment(img, prof, RecognizerConfig(pyramid_level=1))
+    assert lvl1 == 1 and np.array_equal(seg1, cv2.pyrDown(img))
+    _, seg_ms, _ = segment(img, prof, RecognizerConfig(pyramid_level=1, meanshift=True))
     # Mean-shift flattens the camera noise inside the landmark's ROI box; the pyramid image keeps it.
-    assert seg_ms.shape == seg.shape and not np.array_equal(seg_ms, seg)
-    with pytest.raises(ValueError, match="reduced_meanshift"):
-        RecognizerConfig(reduced_meanshift=1)
+    assert seg_ms.shape == seg1.shape and not np.array_equal(seg_ms, seg1)
+    assert RecognizerConfig.reference().meanshift and RecognizerConfig.paper().meanshift
+    with pytest.raises(ValueError, match="meanshift"):
+        RecognizerConfig(meanshift=1)
 
 
 def test_thin_ends_finds_where_a_sliver_below_a_region_ends():

@@ -16,21 +16,21 @@ class RecognizerConfig:
     ----------
     pyramid_level : int
         Steps 1–2 run on the image reduced by ``2**level`` (``cv2.pyrDown``);
-        0 is full resolution. Lowered automatically for images too small for
+        0 (the default) is full resolution. Lowered automatically for images too small for
         it (the reduced image keeps at least 32 px a side).
-    reduced_meanshift : bool
-        Whether mean-shift (step 1) runs at a pyramid level above 0. False
-        (the default): the reduced pipeline thresholds the pyramid image
-        itself, whose 5×5 Gaussian is the smoothing, and mean-shift runs only
-        where a decision is marginal, in the reference steps that re-decide it
-        (`recheck`). Its mask is as close to the full-resolution mean-shift's
-        as level-1 mean-shift's was: over the emulator's 500 labelled frames
-        the rim offsets a candidate's figures imply had the same median and
-        99th percentile (area 0.74 / 1.59 px against 0.62 / 1.46 px, nu02/nu20
-        2.74 against 2.72 px at the 99th, bounding box 2–3 px), and the
-        realistic set's likewise; mean-shift at level 1 was half the fast
-        pipeline's time there. True: mean-shift inside the ROI boxes at the
-        level (the pipeline of earlier releases).
+    meanshift : bool
+        Whether step 1 runs mean-shift (the paper's, at `pyramid_level`).
+        False (the default, the fast pipeline): steps 2–3 threshold the image
+        at its level as it is (the raw pixels at level 0) and mean-shift runs
+        only where a decision is marginal, in the reference steps that
+        re-decide it (`recheck`). Mean-shift was half the fast pipeline's time
+        (at level 1 in the ROI boxes), and the raw threshold's mask is closer
+        to full-resolution mean-shift's than level-1 mean-shift's was: the rim
+        offsets a candidate's figures imply, over the emulator's 500 labelled
+        frames, had a median of 0.01–0.04 px against 0.19–0.70 px and a 99th
+        percentile of 0.56 / 1.95 / 0.77 px (area, area/perimeter²,
+        nu02/nu20) against 1.46 / 1.99 / 2.72 px; on the realistic set 0.72 /
+        2.51 / 1.49 px against 1.26 / 2.66 / 2.08 px. The reference sets it.
     spatial_radius_px : float
         Mean-shift spatial window radius at full resolution [px] (scaled by the level).
     color_radius : float
@@ -43,8 +43,10 @@ class RecognizerConfig:
         Contours smaller than this [px at full resolution] are noise, not
         candidates: they are dropped without being reported.
     roi : bool
-        With mean-shift at the pipeline's level, mean-shift only the boxes where the raw image is near the thresholds
-        (see :func:`naoslam.vision.segmentation.candidate_boxes`); False segments the whole frame.
+        With `meanshift`, mean-shift only the boxes where the raw image is
+        near the thresholds (see
+        :func:`naoslam.vision.segmentation.candidate_boxes`); False segments
+        the whole frame.
     roi_hue_margin, roi_sv_margin : int
         How much wider than the profile's the ROI proxy's thresholds are
         (hue units; S and V units).
@@ -71,7 +73,7 @@ class RecognizerConfig:
         contours, tests) inside their padded boxes, so that they are decided
         as :meth:`reference` decides them (see the module's speed section and
         :func:`naoslam.vision.recheck.robustness`). No effect when the pipeline already is the
-        reference (level 0 without ROI).
+        reference (level 0 and mean-shift without ROI).
     recheck_margin : float
         The largest relative margin [1] that makes a tested quantity
         marginal: within ``limit · (1 ± margin)`` of its limit (area fraction,
@@ -83,14 +85,15 @@ class RecognizerConfig:
         0.27 (area), 0.24 (area/perimeter²), 0.39 (nu02/nu20), 0.11 (extent),
         0.04 (score), the largest values on thin candidates.
     recheck_rim_px : float
-        The rim offset [reduced px] a candidate's margin is scaled with: its
+        The rim offset [rim units] a candidate's margin is scaled with: its
         margin is ``min(recheck_margin, δ · perimeter / area)`` with
-        ``δ = recheck_rim_px · 2**level`` (:func:`naoslam.vision.recheck.margin`), so that a large
-        candidate, whose figures a rim offset hardly moves, is re-decided only
-        when really near a limit. 2.5 (5 px at level 1) covers the largest
-        difference measured on the labelled sets (4.3 px, nu02/nu20). With the
-        defaults, 53 boxes were re-decided over the 500 synthetic frames (on
-        average 1.9 % of a frame's area) and 38 over the emulator's 500 (1.1 %).
+        ``δ = recheck_rim_px · unit`` and the unit
+        :func:`naoslam.vision.recheck.rim_unit` (a pixel of the level, at
+        least 2 px without mean-shift; :func:`naoslam.vision.recheck.margin`),
+        so that a large candidate, whose figures a rim offset hardly moves, is
+        re-decided only when really near a limit. 2.5 (5 px) covers the largest
+        difference measured on the labelled sets with level-1 mean-shift (4.3
+        px, nu02/nu20).
     recheck_full_frac : float
         When the re-decision boxes cover more than this fraction of the frame,
         the whole frame is re-decided instead (one box is cheaper than many
@@ -169,8 +172,8 @@ class RecognizerConfig:
         :func:`naoslam.vision.ground.ground_verdict`).
     """
 
-    pyramid_level: int = 1
-    reduced_meanshift: bool = False
+    pyramid_level: int = 0
+    meanshift: bool = False
     spatial_radius_px: float = 8.0
     color_radius: float = 20.0
     meanshift_max_level: int = 1
@@ -265,8 +268,8 @@ class RecognizerConfig:
                            check_number("floor_shadow_v_frac", self.floor_shadow_v_frac, 0.0, 1.0))
         object.__setattr__(self, "step_min_px", check_number("step_min_px", self.step_min_px, 1.0, 1e4))
         object.__setattr__(self, "step_frac", check_number("step_frac", self.step_frac, 0.0, 1.0))
-        for k in ("roi", "reduced_meanshift", "split_merged", "reject_side_border", "recheck", "ground_prior", "floor_model",
-                  "exposure_adapt", "step_split"):
+        for k in ("roi", "meanshift", "split_merged", "reject_side_border", "recheck", "ground_prior",
+                  "floor_model", "exposure_adapt", "step_split"):
             if not isinstance(getattr(self, k), bool):
                 raise ValueError(f"{k} must be a bool, got {getattr(self, k)!r}")
         object.__setattr__(self, "roi_hue_margin",
@@ -277,11 +280,11 @@ class RecognizerConfig:
     @classmethod
     def reference(cls) -> "RecognizerConfig":
         """The straightforward full-resolution pipeline (the benchmark's baseline)."""
-        return cls(pyramid_level=0, roi=False)
+        return cls(pyramid_level=0, roi=False, meanshift=True)
 
     @classmethod
     def paper(cls) -> "RecognizerConfig":
         """The reference without this project's additions for real scenes (ground prior, floor colour model,
         exposure-adapted V threshold, the step split)."""
-        return cls(pyramid_level=0, roi=False, ground_prior=False, floor_model=False, exposure_adapt=False,
-                   step_split=False)
+        return cls(pyramid_level=0, roi=False, meanshift=True, ground_prior=False, floor_model=False,
+                   exposure_adapt=False, step_split=False)

@@ -105,11 +105,14 @@ def learn_profile(images: Iterable, rois: Sequence | None = None, name: str = "l
     name : str
         The profile's name.
     config : RecognizerConfig, optional
-        Segmentation settings (those the recogniser will use).
+        Segmentation settings: the samples are mean-shifted at its pyramid
+        level (whatever its `meanshift`: the paper's segmentation of the
+        object); by default at level 1, which finds the same objects at a
+        quarter of full resolution's cost.
     base : LandmarkProfile, optional
         Source of the settings that are not learned (area limits, bins, weights, min_score).
     """
-    config = config if config is not None else RecognizerConfig()
+    config = config if config is not None else RecognizerConfig(pyramid_level=1)
     base = base if base is not None else LandmarkProfile()
     imgs = [(as_camera_image(im).bgr) for im in images]
     if not imgs:

@@ -43,7 +43,7 @@ from .segmentation import segment, threshold_hsv
 from .split import part_tests, region_mask
 
 __all__ = ["Robustness", "robustness", "part_robustness", "maybe_merged", "raw_apart", "opened", "thin_ends", "recheck", "band",
-           "margin"]
+           "margin", "rim_unit"]
 
 log = logging.getLogger(__name__)
 
@@ -122,6 +122,21 @@ def band(q: float, limit: float, lower: bool, m: float) -> int:
         return 1 if lower else -1
     r = q / limit - 1.0 if lower else 1.0 - q / limit
     return 1 if r > m else (-1 if r < -m else 0)
+
+
+def rim_unit(level: int, cfg: RecognizerConfig) -> int:
+    """The unit [px] of the fast mask's rim uncertainty: a pixel of its pyramid `level`, at least 2 px without
+    mean-shift.
+
+    Every margin of the re-decision is scaled by it (the rim offset
+    ``recheck_rim_px`` units, the side border's uncertainty, the bridges
+    :func:`maybe_merged` opens). Thresholding the raw image puts the rim
+    within 1–3 px of full-resolution mean-shift's (the 99th percentile of its
+    bounding-box sides' offsets, labelled sets), as level-1 mean-shift did:
+    its margins stay those of level 1.
+    """
+    unit = 2**level
+    return unit if cfg.meanshift else max(unit, 2)
 
 
 def margin(d: Detection, m: float, cfg: RecognizerConfig, edge_px: int) -> float:
@@ -304,7 +319,7 @@ def recheck(bgr, mask, entries, profile: LandmarkProfile, cfg: RecognizerConfig,
     such a region are replaced by all the reference's.
     """
     h, w = bgr.shape[:2]
-    ref_cfg = replace(cfg, pyramid_level=0, roi=False)
+    ref_cfg = replace(cfg, pyramid_level=0, roi=False, meanshift=True)
     # pyrMeanShiftFiltering's internal pyramid: boxes on a 2^(maxLevel+1) grid keep its
     # samples those of the whole frame.
     align = 2 ** (cfg.meanshift_max_level + 1)

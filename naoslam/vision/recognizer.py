@@ -28,7 +28,7 @@ from .features import color_features, compare_features, interior, shape_features
 from .frames import as_camera_image
 from .ground import camera_height, floor_exclusion, foot_in_floor, ground_verdict
 from .profile import LandmarkProfile, default_profile
-from .recheck import Robustness, maybe_merged, part_robustness, raw_apart, recheck, robustness
+from .recheck import Robustness, maybe_merged, part_robustness, raw_apart, recheck, rim_unit, robustness
 from .segmentation import segment, threshold_hsv, upsample
 from .split import landmark_shaped, part_accepted, region_mask, split_at_steps, vertical_parts
 
@@ -82,14 +82,14 @@ class LandmarkRecognizer:
         exclude = None
         if self.config.floor_model and camera_height(cam, self.config) is not None:
             exclude = floor_exclusion(hsv, cam, prof, self.config)
-        mask, seg, lvl = segment(bgr, prof, self.config, exclude)
+        mask, seg, lvl = segment(bgr, prof, self.config, exclude, hsv)
         contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
         min_area = max(self.config.min_candidate_area_px, 1e-9)
-        # The reduced pipeline (a pyramid level or ROI boxes) re-decides its marginal candidates.
-        reduced = lvl > 0 or self.config.roi
-        margin = self.config.recheck_margin if self.config.recheck and reduced else None
+        # The fast pipeline (no mean-shift, a pyramid level or ROI boxes) re-decides its marginal candidates.
+        fast = lvl > 0 or self.config.roi or not self.config.meanshift
+        margin = self.config.recheck_margin if self.config.recheck and fast else None
         frame = _Frame(cam, exclude, prof)
-        entries = self._decide(contours, hsv, frame, min_area, margin, 2**lvl)
+        entries = self._decide(contours, hsv, frame, min_area, margin, rim_unit(lvl, self.config))
         if margin is not None and any(why for _, _, why in entries):
             entries = recheck(bgr, mask, entries, prof, self.config,
                               lambda rc: self._decide(rc, hsv, frame, min_area, None, 1), exclude)

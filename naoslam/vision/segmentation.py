@@ -2,16 +2,16 @@
 
 Mean-shift at full VGA is the expensive step (about 90 ms of CPU on one core
 here on realistic frames; the paper needed 3 s per recognition on the robot).
-:class:`~naoslam.vision.RecognizerConfig` therefore runs step 2 at a reduced
-pyramid level (default 1: 320×240 for VGA) on the pyramid image itself, whose
-Gaussian stands in for mean-shift's smoothing (``reduced_meanshift`` off);
-the binary mask is mapped back to full resolution (:func:`upsample`) and the
-later steps run there. Mean-shift itself runs where a decision is marginal,
-in the reference steps that re-decide it (:mod:`naoslam.vision.recheck`).
-With ``reduced_meanshift`` on, mean-shift runs at the reduced level (the
-spatial radius scaled accordingly) and only inside the boxes where the raw
-image is near the thresholds (mean-shift moves a colour by about its colour
-radius, so nothing else can pass them, :func:`candidate_boxes`).
+:class:`~naoslam.vision.RecognizerConfig` therefore thresholds the raw image
+(``meanshift`` off, the default): mean-shift runs where a decision is
+marginal, in the reference steps that re-decide it
+(:mod:`naoslam.vision.recheck`). At a pyramid level above 0 the steps run on
+the reduced image and the binary mask is mapped back to full resolution
+(:func:`upsample`). With ``meanshift`` on at a reduced level or with ``roi``,
+mean-shift runs at that level (the spatial radius scaled accordingly) and
+only inside the boxes where the raw image is near the thresholds (mean-shift
+moves a colour by about its colour radius, so nothing else can pass them,
+:func:`candidate_boxes`).
 """
 from __future__ import annotations
 
@@ -155,25 +155,28 @@ def upsample(img: np.ndarray, lvl: int, size: tuple[int, int]) -> np.ndarray:
 
 
 def segment(bgr: np.ndarray, profile: LandmarkProfile, config: RecognizerConfig = RecognizerConfig(),
-            exclude: np.ndarray | None = None):
+            exclude: np.ndarray | None = None, hsv: np.ndarray | None = None):
     """Steps 1–3: ``(mask, segmented, level)``.
 
     ``mask`` is the full-resolution binary image (uint8 0/255) after the
     median filter; ``segmented`` the image thresholded, at the pyramid
     `level` it was made at (``2**level`` times smaller than `bgr`): the
-    mean-shift result, or at a level above 0 without
-    ``config.reduced_meanshift`` the pyramid image itself (outside the ROI
-    boxes, when those are used, the raw reduced image). `exclude` (uint8, 255
-    where excluded, the frame's size) is taken out of the mask before the
-    median filter: the floor's own colour (:mod:`naoslam.vision.ground`).
+    mean-shift result (outside the ROI boxes, when those are used, the raw
+    reduced image), or without ``config.meanshift`` the image at the level
+    as it is. `exclude` (uint8, 255 where excluded, the frame's size) is taken
+    out of the mask before the median filter: the floor's own colour
+    (:mod:`naoslam.vision.ground`). `hsv`: `bgr` in HSV when the caller has it
+    (thresholded as it is at level 0 without mean-shift).
     """
     bgr = check_bgr(bgr, "bgr")
     h, w = bgr.shape[:2]
-    if config.reduced_meanshift or effective_level(bgr.shape, config.pyramid_level) == 0:
+    if config.meanshift:
         seg, lvl, roi = meanshift(bgr, config, profile, exclude)
     else:
         (seg, lvl), roi = reduced(bgr, config), None
-    mask = threshold_hsv(cv2.cvtColor(seg, cv2.COLOR_BGR2HSV), profile)
+    if hsv is None or seg is not bgr:
+        hsv = cv2.cvtColor(seg, cv2.COLOR_BGR2HSV)
+    mask = threshold_hsv(hsv, profile)
     if roi is not None:
         mask = cv2.bitwise_and(mask, roi)
     if lvl > 0:
@@ -184,6 +187,3 @@ def segment(bgr: np.ndarray, profile: LandmarkProfile, config: RecognizerConfig 
     if config.median_ksize > 1:
         mask = cv2.medianBlur(mask, config.median_ksize)
     return mask, seg, lvl
-
-
-# ---------------------------------------------------------------------------
