@@ -626,7 +626,7 @@ def run(quick: bool = False) -> list[Row]:
     n = len(samples)
     return [
         Row(SUITE, "pipeline CPU time per 640x480 frame, 1 thread", c_fast * 1e3, "ms", c_ref * 1e3, c_ref / c_fast,
-            "<= 15 ms; ratio to full-res pipeline", c_fast <= 0.015),
+            "<= 5 ms; ratio to full-res pipeline", c_fast <= 0.005),
         Row(SUITE, "pipeline wall time per 640x480 frame, 1 thread", t_fast * 1e3, "ms", t_ref * 1e3, t_ref / t_fast,
             None, None),
         Row(SUITE, f"same decisions as full-res ({n} images)", same, "frac", 1.0, same, "1.0", same == 1.0),

@@ -147,7 +147,7 @@ def run(quick: bool = False) -> list[Row]:
         w_fast, w_ref = (time_per_frame(r, timed, time.perf_counter, repeat) for r in (fast, ref))
     return [
         Row(SUITE, "pipeline CPU time per 640x480 emulator frame, 1 thread", c_fast * 1e3, "ms", c_ref * 1e3,
-            c_ref / c_fast, "<= 15 ms; ratio to full-res pipeline", c_fast <= 0.015),
+            c_ref / c_fast, "<= 5 ms; ratio to full-res pipeline", c_fast <= 0.005),
         Row(SUITE, "pipeline wall time per 640x480 emulator frame, 1 thread", w_fast * 1e3, "ms", w_ref * 1e3,
             w_ref / w_fast, None, None),
         Row(SUITE, f"same decisions as full-res ({n} images)", same, "frac", 1.0, same, "1.0", same == 1.0),
