@@ -576,3 +576,20 @@ def test_a_ground_decision_hanging_on_a_thin_sliver_is_marginal():
     args = (d, w, h, default_profile(), RecognizerConfig(), 0.25, 2, ground)
     assert robustness(*args, c) == (Robustness.MARGINAL, "ground")
     assert robustness(*args) == (Robustness.ROBUST, "")
+
+
+def test_held_boxes_are_the_fast_candidates_inside_a_union_region():
+    from naoslam.vision.recheck import held_boxes
+
+    fast = np.zeros((100, 120), np.uint8)
+    fast[10:90, 20:40] = 255    # a tall fast region, partly inside the box below
+    fast[70:80, 80:100] = 255   # another, apart
+    contours, _ = cv2.findContours(fast, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    entries = [(c, [], "") for c in contours]
+    box = (10, 60, 110, 100)    # x0, y0, x1, y1: holds the tall region's lower part and the other region
+    union = fast[60:100, 10:110].copy()
+    _, labels = cv2.connectedComponents(union, connectivity=8)
+    tall = int(labels[20, 15])  # (x 25, y 80) in the frame
+    assert held_boxes(entries, box, labels, tall) == [(20, 10, 40, 90)]
+    other = int(labels[15, 75])
+    assert held_boxes(entries, box, labels, other) == [(80, 70, 100, 80)]

@@ -43,7 +43,7 @@ from .segmentation import segment, threshold_hsv
 from .split import part_tests, region_mask
 
 __all__ = ["Robustness", "robustness", "part_robustness", "maybe_merged", "raw_apart", "opened", "thin_ends", "recheck", "band",
-           "margin", "rim_unit"]
+           "margin", "rim_unit", "held_boxes"]
 
 log = logging.getLogger(__name__)
 
@@ -109,6 +109,25 @@ def seed_labels(entries, marginal, box, labels) -> set:
             seeds.add(int(labels[py - y0, px - x0]))
     seeds.discard(0)
     return seeds
+
+
+def held_boxes(entries, box, labels, lab) -> list[tuple[int, int, int, int]]:
+    """Boxes (x0, y0, x1, y1) of the fast candidates whose region is part of union region `lab` in `box`.
+
+    The union of the two masks holds every fast region whole, so a fast
+    candidate with one contour point in the region is in it entirely.
+    """
+    x0, y0, x1, y1 = box
+    out = []
+    for c, _, _ in entries:
+        pts = c[:, 0, :]
+        inside = (pts[:, 0] >= x0) & (pts[:, 0] < x1) & (pts[:, 1] >= y0) & (pts[:, 1] < y1)
+        if inside.any():
+            q = pts[inside]
+            if np.any(labels[q[:, 1] - y0, q[:, 0] - x0] == lab):
+                bx, by, bw, bh = cv2.boundingRect(c)
+                out.append((bx, by, bx + bw, by + bh))
+    return out
 
 
 def band(q: float, limit: float, lower: bool, m: float) -> int:
@@ -347,8 +366,12 @@ def recheck(bgr, mask, entries, profile: LandmarkProfile, cfg: RecognizerConfig,
                 sx, sy, sw, sh = (int(t) for t in stats[lab, :4])
                 sx, sy = sx + x0, sy + y0
                 if sx < vx0 or sy < vy0 or sx + sw > vx1 or sy + sh > vy1:
-                    nb = [min(nb[0], sx - pad), min(nb[1], sy - pad), max(nb[2], sx + sw + pad),
-                          max(nb[3], sy + sh + pad)]
+                    # The region leaves the box's exact part: take in all of it that is known,
+                    # the whole of every fast candidate it holds (the box would otherwise grow by
+                    # a pad at a time along a large region, each step a reference run).
+                    for fx0, fy0, fx1, fy1 in [(sx, sy, sx + sw, sy + sh)] + held_boxes(entries, b, labels, lab):
+                        nb = [min(nb[0], fx0 - pad), min(nb[1], fy0 - pad), max(nb[2], fx1 + pad),
+                              max(nb[3], fy1 + pad)]
                     done = False
             grown.append(tuple(nb))
         if done:
