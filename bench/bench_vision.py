@@ -1,8 +1,8 @@
 """Landmark recognition (``naoslam.vision``): speed, decisions and accuracy.
 
 Speed: the whole pipeline on a 640×480 frame with OpenCV on one thread, the
-default (reduced pyramid level) recogniser against the straightforward
-full-resolution pipeline (``RecognizerConfig.reference()``) in the same run;
+default (fast: no mean-shift but where a decision is marginal) recogniser against the
+full-resolution mean-shift pipeline (``RecognizerConfig.reference()``) in the same run;
 both must make the same decisions on the labelled set.
 
 Accuracy: a labelled synthetic set drawn here with OpenCV (:func:`synthetic_set`)
@@ -626,7 +626,7 @@ def run(quick: bool = False) -> list[Row]:
     n = len(samples)
     return [
         Row(SUITE, "pipeline CPU time per 640x480 frame, 1 thread", c_fast * 1e3, "ms", c_ref * 1e3, c_ref / c_fast,
-            "<= 15 ms; ratio to full-res pipeline", c_fast <= 0.015),
+            "<= 5 ms; ratio to full-res pipeline", c_fast <= 0.005),
         Row(SUITE, "pipeline wall time per 640x480 frame, 1 thread", t_fast * 1e3, "ms", t_ref * 1e3, t_ref / t_fast,
             None, None),
         Row(SUITE, f"same decisions as full-res ({n} images)", same, "frac", 1.0, same, "1.0", same == 1.0),

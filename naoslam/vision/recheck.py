@@ -43,7 +43,7 @@ from .segmentation import segment, threshold_hsv
 from .split import part_tests, region_mask
 
 __all__ = ["Robustness", "robustness", "part_robustness", "maybe_merged", "raw_apart", "opened", "thin_ends", "recheck", "band",
-           "margin"]
+           "margin", "rim_unit", "held_boxes"]
 
 log = logging.getLogger(__name__)
 
@@ -111,6 +111,25 @@ def seed_labels(entries, marginal, box, labels) -> set:
     return seeds
 
 
+def held_boxes(entries, box, labels, lab) -> list[tuple[int, int, int, int]]:
+    """Boxes (x0, y0, x1, y1) of the fast candidates whose region is part of union region `lab` in `box`.
+
+    The union of the two masks holds every fast region whole, so a fast
+    candidate with one contour point in the region is in it entirely.
+    """
+    x0, y0, x1, y1 = box
+    out = []
+    for c, _, _ in entries:
+        pts = c[:, 0, :]
+        inside = (pts[:, 0] >= x0) & (pts[:, 0] < x1) & (pts[:, 1] >= y0) & (pts[:, 1] < y1)
+        if inside.any():
+            q = pts[inside]
+            if np.any(labels[q[:, 1] - y0, q[:, 0] - x0] == lab):
+                bx, by, bw, bh = cv2.boundingRect(c)
+                out.append((bx, by, bx + bw, by + bh))
+    return out
+
+
 def band(q: float, limit: float, lower: bool, m: float) -> int:
     """+1 when `q` passes its `limit` by more than the relative margin `m`, -1 when it fails by more, else 0.
 
@@ -122,6 +141,21 @@ def band(q: float, limit: float, lower: bool, m: float) -> int:
         return 1 if lower else -1
     r = q / limit - 1.0 if lower else 1.0 - q / limit
     return 1 if r > m else (-1 if r < -m else 0)
+
+
+def rim_unit(level: int, cfg: RecognizerConfig) -> int:
+    """The unit [px] of the fast mask's rim uncertainty: a pixel of its pyramid `level`, at least 2 px without
+    mean-shift.
+
+    Every margin of the re-decision is scaled by it (the rim offset
+    ``recheck_rim_px`` units, the side border's uncertainty, the bridges
+    :func:`maybe_merged` opens). Thresholding the raw image puts the rim
+    within 1–3 px of full-resolution mean-shift's (the 99th percentile of its
+    bounding-box sides' offsets, labelled sets), as level-1 mean-shift did:
+    its margins stay those of level 1.
+    """
+    unit = 2**level
+    return unit if cfg.meanshift else max(unit, 2)
 
 
 def margin(d: Detection, m: float, cfg: RecognizerConfig, edge_px: int) -> float:
@@ -304,7 +338,7 @@ def recheck(bgr, mask, entries, profile: LandmarkProfile, cfg: RecognizerConfig,
     such a region are replaced by all the reference's.
     """
     h, w = bgr.shape[:2]
-    ref_cfg = replace(cfg, pyramid_level=0, roi=False)
+    ref_cfg = replace(cfg, pyramid_level=0, roi=False, meanshift=True)
     # pyrMeanShiftFiltering's internal pyramid: boxes on a 2^(maxLevel+1) grid keep its
     # samples those of the whole frame.
     align = 2 ** (cfg.meanshift_max_level + 1)
@@ -332,8 +366,12 @@ def recheck(bgr, mask, entries, profile: LandmarkProfile, cfg: RecognizerConfig,
                 sx, sy, sw, sh = (int(t) for t in stats[lab, :4])
                 sx, sy = sx + x0, sy + y0
                 if sx < vx0 or sy < vy0 or sx + sw > vx1 or sy + sh > vy1:
-                    nb = [min(nb[0], sx - pad), min(nb[1], sy - pad), max(nb[2], sx + sw + pad),
-                          max(nb[3], sy + sh + pad)]
+                    # The region leaves the box's exact part: take in all of it that is known,
+                    # the whole of every fast candidate it holds (the box would otherwise grow by
+                    # a pad at a time along a large region, each step a reference run).
+                    for fx0, fy0, fx1, fy1 in [(sx, sy, sx + sw, sy + sh)] + held_boxes(entries, b, labels, lab):
+                        nb = [min(nb[0], fx0 - pad), min(nb[1], fy0 - pad), max(nb[2], fx1 + pad),
+                              max(nb[3], fy1 + pad)]
                     done = False
             grown.append(tuple(nb))
         if done:
