@@ -39,7 +39,7 @@ import numpy as np
 from .config import RecognizerConfig
 from .detection import Detection, Verdict
 from .profile import LandmarkProfile
-from .segmentation import segment, threshold_hsv
+from .segmentation import binary_median, segment, threshold_hsv
 from .split import part_tests, region_mask
 
 __all__ = ["Robustness", "robustness", "part_robustness", "maybe_merged", "raw_apart", "opened", "thin_ends", "recheck", "band",
@@ -307,7 +307,7 @@ def raw_apart(contour: np.ndarray, bbox, hsv: np.ndarray, profile: LandmarkProfi
     region = region_mask(contour, bbox)
     raw = threshold_hsv(np.ascontiguousarray(hsv[y:y + bh, x:x + bw]), profile)
     if cfg.median_ksize > 1:
-        raw = cv2.medianBlur(raw, cfg.median_ksize)
+        raw = binary_median(raw, cfg.median_ksize)
     _, _, stats, _ = cv2.connectedComponentsWithStats(cv2.bitwise_and(raw, region), connectivity=8)
     return int(np.count_nonzero(stats[1:, cv2.CC_STAT_AREA] >= min_px)) >= 2
 

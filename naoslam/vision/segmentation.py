@@ -46,10 +46,11 @@ def binary_median(mask: np.ndarray, k: int) -> np.ndarray:
     half its pixels are: a box sum (``BORDER_REPLICATE``, medianBlur's border)
     and a threshold give the same image bit for bit. OpenCV's medianBlur above
     k = 5 is its per-pixel histogram path (about 4 ms on 300 VGA rows, one
-    core), the sum about 0.3 ms; at k ≤ 5 medianBlur's vector path is as fast.
+    core), the sum about 0.3 ms; at k = 5 its sorting network took 281 µs
+    a call on candidates' masks here, the sum 25 µs.
     """
-    if k <= 5:
-        return cv2.medianBlur(mask, k)
+    if k <= 1:
+        return mask.copy()
     total = cv2.boxFilter(mask, cv2.CV_32F, (k, k), normalize=False, borderType=cv2.BORDER_REPLICATE)
     # Sums are multiples of 255: above (k²//2)·255 + 127 means at least k²//2 + 1 of 255.
     _, out = cv2.threshold(total, (k * k // 2) * 255 + 127, 255, cv2.THRESH_BINARY)
@@ -185,5 +186,5 @@ def segment(bgr: np.ndarray, profile: LandmarkProfile, config: RecognizerConfig 
     if exclude is not None:
         mask = cv2.bitwise_and(mask, cv2.bitwise_not(exclude))
     if config.median_ksize > 1:
-        mask = cv2.medianBlur(mask, config.median_ksize)
+        mask = binary_median(mask, config.median_ksize)
     return mask, seg, lvl
