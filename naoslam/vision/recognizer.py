@@ -30,7 +30,7 @@ from .ground import camera_height, floor_exclusion, foot_in_floor, ground_verdic
 from .profile import LandmarkProfile, default_profile
 from .recheck import Robustness, maybe_merged, part_robustness, raw_apart, recheck, rim_unit, robustness
 from .segmentation import binary_median, segment, threshold_hsv, upsample
-from .split import landmark_shaped, part_accepted, region_mask, split_at_steps, vertical_parts
+from .split import landmark_shaped, opening_parts, part_accepted, region_mask, split_at_steps, vertical_opening
 
 __all__ = ["LandmarkRecognizer"]
 
@@ -192,11 +192,12 @@ class LandmarkRecognizer:
         # Ever taller vertical openings: the first that frees a landmark wins.
         for frac in self.config.split_runs:
             run = max(3, int(frac * bh))
-            parts = vertical_parts(region, d.bbox, run)
+            opened = vertical_opening(region, run)
+            parts = opening_parts(opened, d.bbox)
             pdets = self._parts(parts, hsv, frame, min_area)
             why = ""
             if margin is not None:
-                if self._split_threshold_marginal(region, raw, parts, run, d, hsv, frame, min_area, edge_px):
+                if self._split_threshold_marginal(region, raw, opened, parts, run, d, hsv, frame, min_area, edge_px):
                     why = "a split threshold"
                 for i, (p, pd) in enumerate(pdets):
                     if why:
@@ -235,30 +236,37 @@ class LandmarkRecognizer:
     def _all_coloured(self, pdets, hsv, frame: "_Frame") -> list:
         return [(p, self._coloured(p, pd, hsv, frame)) for p, pd in pdets]
 
-    def _split_threshold_marginal(self, region, raw, parts, run: int, d: Detection, hsv, frame: "_Frame",
+    def _split_threshold_marginal(self, region, raw, opened, parts, run: int, d: Detection, hsv, frame: "_Frame",
                                   min_area, edge_px) -> bool:
         """Whether the split of `region` (:func:`~naoslam.vision.split.region_mask` of `d`) by a `run` px line
-        into `parts` is marginal; ``raw()`` gives the raw pixels' threshold in `d`'s box.
+        (the mask `opened`) into `parts` is marginal; ``raw()`` gives the raw pixels' threshold in `d`'s box.
 
         The split's own thresholds (the line's length, the bridges the narrow opening cuts) meet a mask a
         rim offset wider than the full-resolution one: the split is marginal when a longer or shorter line,
         or a thinner region, or the region restricted to the raw pixels' threshold, changes how many parts
-        have a landmark's shape. The variants are tried until one does (the answer is then known).
+        have a landmark's shape. The variants are tried until one does (the answer is then known); a
+        variant whose opened mask is the split's own has its parts, so its count.
         """
         h, w = hsv.shape[:2]
         cfg = self.config
+        n = landmark_shaped(parts, d.bbox, frame.profile, cfg, min_area, w, h)
 
-        def shaped(ps) -> int:
-            return landmark_shaped(ps, d.bbox, frame.profile, cfg, min_area, w, h)
+        def differs(o: np.ndarray) -> bool:
+            return not np.array_equal(o, opened) and landmark_shaped(
+                opening_parts(o, d.bbox), d.bbox, frame.profile, cfg, min_area, w, h) != n
+
+        def restricted() -> np.ndarray:
+            m = cv2.bitwise_and(region, raw())
+            # A raw threshold covering the whole region leaves it as it is: the split's own opening.
+            return opened if np.array_equal(m, region) else vertical_opening(m, run)
 
         delta = int(math.ceil(cfg.recheck_rim_px * edge_px))
-        variants = (lambda: vertical_parts(region, d.bbox, max(3, run - delta)),
-                    lambda: vertical_parts(region, d.bbox, run + delta),
-                    lambda: vertical_parts(region, d.bbox, run, erode_px=1),
-                    lambda: vertical_parts(region, d.bbox, run, erode_px=2),
-                    lambda: vertical_parts(region, d.bbox, run, within=raw()))
-        n = shaped(parts)
-        return any(shaped(v()) != n for v in variants)
+        variants = (lambda: vertical_opening(region, max(3, run - delta)),
+                    lambda: vertical_opening(region, run + delta),
+                    lambda: vertical_opening(region, run, erode_px=1),
+                    lambda: vertical_opening(region, run, erode_px=2),
+                    restricted)
+        return any(differs(v()) for v in variants)
 
     def _step_split(self, contour, d: Detection, hsv, frame: "_Frame", min_area, margin=None, edge_px=1):
         """Parts of a candidate cut at its nested steps (:func:`naoslam.vision.split.split_at_steps`) when one

@@ -18,8 +18,8 @@ from .detection import Verdict, shape_verdict
 from .features import shape_features
 from .profile import LandmarkProfile
 
-__all__ = ["region_mask", "split_vertical", "vertical_parts", "part_tests", "part_accepted", "landmark_shaped",
-           "column_spans", "step_jumps", "step_cuts", "split_at_steps"]
+__all__ = ["region_mask", "split_vertical", "vertical_parts", "vertical_opening", "opening_parts", "part_tests",
+           "part_accepted", "landmark_shaped", "column_spans", "step_jumps", "step_cuts", "split_at_steps"]
 
 
 def region_mask(contour: np.ndarray, bbox) -> np.ndarray:
@@ -61,6 +61,13 @@ def vertical_parts(region: np.ndarray, bbox, run_px: int, erode_px: int = 0,
                    within: np.ndarray | None = None) -> list[np.ndarray]:
     """:func:`split_vertical` of a region's filled mask in its `bbox` (:func:`region_mask`, not modified),
     with an opening line of `run_px` (at least 3) px."""
+    return opening_parts(vertical_opening(region, run_px, erode_px, within), bbox)
+
+
+def vertical_opening(region: np.ndarray, run_px: int, erode_px: int = 0,
+                     within: np.ndarray | None = None) -> np.ndarray:
+    """The mask :func:`vertical_parts` takes the parts of: `region` (a filled mask, not modified) opened
+    by a vertical line of `run_px` (at least 3) px, then by a 5 px horizontal one."""
     m = region
     if within is not None:
         m = cv2.bitwise_and(m, within)
@@ -68,7 +75,11 @@ def vertical_parts(region: np.ndarray, bbox, run_px: int, erode_px: int = 0,
         m = cv2.erode(m, np.ones((2 * erode_px + 1, 2 * erode_px + 1), np.uint8))
     opened = cv2.morphologyEx(m, cv2.MORPH_OPEN, _line(max(3, int(run_px)), 1))
     # A narrow horizontal opening then cuts the one- or two-pixel bridges the first one leaves.
-    opened = cv2.morphologyEx(opened, cv2.MORPH_OPEN, _line(1, 5))
+    return cv2.morphologyEx(opened, cv2.MORPH_OPEN, _line(1, 5))
+
+
+def opening_parts(opened: np.ndarray, bbox) -> list[np.ndarray]:
+    """The parts (external contours, in frame coordinates) of an opened region mask in its `bbox`."""
     parts, _ = cv2.findContours(opened, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE, offset=(bbox[0], bbox[1]))
     return list(parts)
 
