@@ -1,7 +1,7 @@
 """naoslam.vision: the §3.1 recogniser, its features, profiles and learning, on drawn images."""
 import math
 import tomllib
-from dataclasses import FrozenInstanceError
+from dataclasses import FrozenInstanceError, replace
 
 import cv2
 import numpy as np
@@ -593,3 +593,49 @@ def test_held_boxes_are_the_fast_candidates_inside_a_union_region():
     assert held_boxes(entries, box, labels, tall) == [(20, 10, 40, 90)]
     other = int(labels[15, 75])
     assert held_boxes(entries, box, labels, other) == [(80, 70, 100, 80)]
+
+
+# -- candidates the ground prior rejects with every part of them are not re-decided -------------
+def _posed(pitch, roll=0.0, z=0.5, size=(480, 640)):
+    return CameraImage(np.zeros((*size, 3), np.uint8), 0.0, "top", 550.0, 550.0, size[1] / 2, size[0] / 2,
+                       Pose3D(0.05, 0.0, z, roll, pitch, 0.0))
+
+
+def test_parts_rejected_holds_for_every_part_of_the_box():
+    # Soundness: whenever parts_rejected says so, no sub-box (a part: foot no lower, top no higher, columns
+    # inside) is a landmark by the ground prior, with or without a foot hidden in the floor's colour.
+    from naoslam.vision.ground import ground_verdict, parts_rejected
+
+    rng = np.random.default_rng(11)
+    prof, cfg = default_profile(), RecognizerConfig()
+    said = 0
+    for _ in range(400):
+        cam = _posed(rng.uniform(-0.1, 0.6), rng.uniform(-0.12, 0.12), rng.uniform(0.3, 0.6))
+        x, y = int(rng.integers(0, 600)), int(rng.integers(1, 440))
+        bw, bh = int(rng.integers(4, 640 - x)), int(rng.integers(4, 478 - y))
+        if not parts_rejected(cam, (x, y, bw, bh), cam.camera_pose.z, prof, cfg):
+            continue
+        said += 1
+        for _ in range(10):
+            px = int(rng.integers(x, x + bw - 2))
+            py = int(rng.integers(y, y + bh - 2))
+            pw, ph = int(rng.integers(2, x + bw - px + 1)), int(rng.integers(2, y + bh - py + 1))
+            for hidden in (False, True):
+                v, _ = ground_verdict(cam, (px, py, pw, ph), px + pw / 2, 0.01, cam.camera_pose.z, prof, cfg,
+                                      foot_hidden=hidden)
+                assert v is not Verdict.LANDMARK, ((x, y, bw, bh), (px, py, pw, ph), hidden)
+    assert said > 50  # the test saw enough rejections to mean something
+
+
+def test_parts_rejected_cases():
+    from naoslam.vision.ground import parts_rejected
+
+    cam, prof, cfg = _posed(0.0), default_profile(), RecognizerConfig()
+    z = cam.camera_pose.z
+    assert parts_rejected(cam, (300, 100, 40, 100), z, prof, cfg)        # a poster: foot 40 px above the horizon
+    assert parts_rejected(cam, (300, 300, 40, 30), z, prof, cfg)         # a low box: top 60 px below it
+    assert not parts_rejected(cam, (300, 150, 40, 250), z, prof, cfg)    # a landmark standing on the floor
+    assert not parts_rejected(cam, (300, 200, 40, 42), z, prof, cfg)     # foot at the horizon: may be hidden
+    assert not parts_rejected(cam, (300, 300, 40, 179), z, prof, cfg)    # foot below the frame: no range
+    tall = replace(prof, height_m=0.2)
+    assert not parts_rejected(cam, (300, 300, 40, 30), z, tall, cfg)     # as tall as a 0.2 m landmark may be

@@ -51,6 +51,7 @@ horizon, one ``cv2.inRange`` below it and the median, about 1 ms.
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import cv2
@@ -63,7 +64,8 @@ from .features import median_of_counts
 from .profile import LandmarkProfile
 from .segmentation import binary_median, threshold_hsv
 
-__all__ = ["camera_height", "below_horizon", "horizon_top", "ground_figures", "ground_verdict", "floor_exclusion",
+__all__ = ["camera_height", "below_horizon", "horizon_top", "ground_figures", "ground_verdict", "parts_rejected",
+           "GroundPrior", "floor_exclusion",
            "foot_in_floor"]
 
 _MAX_CAMERA_HEIGHT_M = 5.0
@@ -167,6 +169,71 @@ def ground_verdict(cam: CameraImage, bbox, u: float, angular_width_rad: float, z
             return Verdict.TOO_WIDE, (f"{width:.2f} m wide at {rho:.2f} m, above {p.max_width_ratio:.2f} × "
                                       f"{p.width_m:.2f} m")
     return Verdict.LANDMARK, ""
+
+
+def parts_rejected(cam: CameraImage, bbox, z_c: float, p: LandmarkProfile, cfg: RecognizerConfig,
+                   dy_top: float = 0.0, dy_foot: float = 0.0, ray=None) -> bool:
+    """Whether the ground prior rejects the box and every part of it (any subset of its pixels).
+
+    Every part's foot is no lower in the image than the box's, and its top no
+    higher, in columns within the box; the box's extremes are taken over its
+    sides, its middle and the image's centre column when inside (the rays'
+    depression along a row is monotone but for the lens's distortion, whose
+    extreme is at the centre). Two cases, each inherited by every part:
+
+    * the foot (its lowest point) clearly above the horizon, beyond the band
+      in which a foot may be hidden in the floor's colour: every part is
+      ``FLOATING``;
+    * the top (its highest point) clearly below that band, and the tallest a
+      part could be (the lowest foot's range, so the shortest, with the
+      highest top: below the horizon both make it taller) still under the
+      landmark's least height: every part is ``TOO_LOW``.
+
+    A candidate rejected so cannot be a landmark however its shape tests fall,
+    nor can any region the full-resolution mask splits it into.
+    """
+    ray = cam.pixel_ray_robot if ray is None else ray
+    x, y, bw, bh = bbox
+    if y + bh + dy_foot >= cam.bgr.shape[0] - 1:
+        return False  # the foot may be below the frame: no range from it
+    band = cfg.horizon_margin_rad + math.atan(cfg.hidden_foot_px / cam.fy)
+    cols = {float(x), x + 0.5 * bw, float(x + bw), min(max(float(cam.cx), x), x + bw)}
+
+    def depression(v: float) -> list[float]:
+        return [math.asin(max(-1.0, min(1.0, -float(ray(u, v)[2])))) for u in cols]
+
+    foot = depression(y + bh + dy_foot)
+    if max(foot) < -band:
+        return True
+    if p.height_m is None or y + dy_top <= 0:
+        return False
+    top = depression(y + dy_top)
+    if min(top) <= band:
+        return False
+    tallest = z_c - z_c / math.tan(max(foot)) * math.tan(min(top))
+    return tallest < p.min_height_ratio * p.height_m
+
+
+class GroundPrior:
+    """The ground-plane prior of one candidate, probed at offsets [px] of its top and foot.
+
+    Calling it gives :func:`ground_verdict`'s verdict; :meth:`parts_rejected`
+    whether that rejection holds for every part of the candidate
+    (:func:`parts_rejected`). The pixel rays are memoised across probes.
+    """
+
+    def __init__(self, cam: CameraImage, bbox, u: float, angular_width_rad: float, z_c: float, p: LandmarkProfile,
+                 cfg: RecognizerConfig, foot_hidden: bool = False):
+        self.cam, self.bbox, self.u, self.width, self.z_c = cam, bbox, u, angular_width_rad, z_c
+        self.profile, self.config, self.foot_hidden = p, cfg, foot_hidden
+        self._ray = functools.lru_cache(maxsize=None)(cam.pixel_ray_robot)
+
+    def __call__(self, dy_top: float = 0.0, dy_foot: float = 0.0) -> Verdict:
+        return ground_verdict(self.cam, self.bbox, self.u, self.width, self.z_c, self.profile, self.config,
+                              dy_top, dy_foot, self.foot_hidden, self._ray)[0]
+
+    def parts_rejected(self, dy_top: float = 0.0, dy_foot: float = 0.0) -> bool:
+        return parts_rejected(self.cam, self.bbox, self.z_c, self.profile, self.config, dy_top, dy_foot, self._ray)
 
 
 def floor_exclusion(hsv: np.ndarray, cam: CameraImage, p: LandmarkProfile, cfg: RecognizerConfig):

@@ -57,6 +57,10 @@ class Robustness(Enum):
     MARGINAL = "marginal"
     #: Clearly rejected as a whole; its split parts decide.
     SPLIT = "split"
+    #: Rejected by the ground prior with every part of it, at every probed rim: whatever its shape tests
+    #: and whatever regions the full-resolution mask makes of it, no landmark
+    #: (:func:`naoslam.vision.ground.parts_rejected`). Its verdict's reason is the fast pipeline's.
+    SETTLED = "settled"
 
 
 def recheck_pad(cfg: RecognizerConfig) -> int:
@@ -183,11 +187,14 @@ def robustness(d: Detection, w: int, h: int, p: LandmarkProfile, cfg: Recognizer
     candidate whatever the others, but its split parts are then decided
     (``SPLIT``: see :func:`part_robustness`). Touching a side border is
     uncertain within `edge_px` (a reduced pixel) of it. The ground-plane
-    prior (``ground(dy_top, dy_foot) -> Verdict``, None when it does not
-    apply) is marginal when moving the box's top or foot by the rim offset
-    changes its verdict, or (given the candidate's `contour`) moving it to
-    where the region's thin parts end (:func:`thin_ends`). Otherwise the
-    verdict is ``MARGINAL`` and `why` names the first marginal quantity.
+    prior (a :class:`~naoslam.vision.ground.GroundPrior`, None when it does
+    not apply) is probed with the box's top and foot moved by the rim offset
+    and (given the candidate's `contour`) to where the region's thin parts end
+    (:func:`thin_ends`): when it rejects the candidate and every part of it at
+    every probe, the decision is settled (``SETTLED``, the shape tests
+    aside); when its verdict changes between probes it is marginal.
+    Otherwise the verdict is ``MARGINAL`` and `why` names the first marginal
+    quantity.
     """
     s = d.shape
     a = d.area_px / float(w * h)
@@ -195,6 +202,16 @@ def robustness(d: Detection, w: int, h: int, p: LandmarkProfile, cfg: Recognizer
     area = min(band(a, p.min_area_frac, True, m), band(a, p.max_area_frac, False, m))
     if area < 0:
         return Robustness.ROBUST, ""
+    if ground is not None:
+        delta = cfg.recheck_rim_px * edge_px
+        dts, dfs = {-delta, 0.0, delta}, {-delta, 0.0, delta}
+        if contour is not None:
+            # A rim offset of delta on each side takes away parts up to 2·delta wide.
+            dt, df = thin_ends(contour, d.bbox, 2 * int(math.ceil(delta)) + 1)
+            dts.add(dt)
+            dfs.add(df)
+        if all(ground.parts_rejected(dt, df) for dt in dts for df in dfs):
+            return Robustness.SETTLED, ""
     tests = {
         "area/perimeter²": min(band(s.compactness, p.min_compactness, True, m),
                                band(s.compactness, p.max_compactness, False, m)),
@@ -218,13 +235,6 @@ def robustness(d: Detection, w: int, h: int, p: LandmarkProfile, cfg: Recognizer
     if weak:
         return Robustness.MARGINAL, weak[0]
     if ground is not None:
-        delta = cfg.recheck_rim_px * edge_px
-        dts, dfs = {-delta, 0.0, delta}, {-delta, 0.0, delta}
-        if contour is not None:
-            # A rim offset of delta on each side takes away parts up to 2·delta wide.
-            dt, df = thin_ends(contour, d.bbox, 2 * int(math.ceil(delta)) + 1)
-            dts.add(dt)
-            dfs.add(df)
         verdicts = {ground(dt, df) for dt in dts for df in dfs}
         if len(verdicts) > 1:
             return Robustness.MARGINAL, "ground"
@@ -253,6 +263,8 @@ def part_robustness(contour: np.ndarray, pd: Detection, region: Detection, w: in
     if any(v < 0 for v in bands.values()):
         return ""
     verdict, why = robustness(pd, w, h, p, cfg, m, edge_px, ground, contour)
+    if verdict is Robustness.SETTLED:
+        return ""
     if verdict is Robustness.MARGINAL:
         return why
     if verdict is Robustness.SPLIT or not pd.is_landmark:

@@ -26,7 +26,7 @@ from .detection import Detection, Recognition, Verdict, render_debug, shape_verd
 from .exposure import adapt_to_exposure, exposure_v_min
 from .features import color_features, compare_features, interior, shape_features
 from .frames import as_camera_image
-from .ground import camera_height, floor_exclusion, foot_in_floor, ground_verdict
+from .ground import GroundPrior, camera_height, floor_exclusion, foot_in_floor, ground_verdict
 from .profile import LandmarkProfile, default_profile
 from .recheck import Robustness, maybe_merged, part_robustness, raw_apart, recheck, rim_unit, robustness
 from .segmentation import binary_median, segment, threshold_hsv, upsample
@@ -149,17 +149,20 @@ class LandmarkRecognizer:
                     # marginal candidate's region): the parts it splits into here would be dropped.
                     out.append((c, [(c, d)], why))
                     continue
+            # A settled candidate's parts are rejected as it is: no split of it can keep them.
+            settled = verdict is Robustness.SETTLED
             pdets, split_why = None, ""
-            if self.config.split_merged:
+            if self.config.split_merged and not settled:
                 pdets, split_why = self._split(c, d, hsv, frame, min_area, margin, edge_px)
             step_why = ""
             x, _, bw, _ = d.bbox
             # Not a region cut by the frame's side: its span there is the frame's, not an object's.
-            if not pdets and self.config.step_split and not d.verdict.is_area and x > 0 and x + bw < w:
+            if (not pdets and self.config.step_split and not settled and not d.verdict.is_area and x > 0
+                    and x + bw < w):
                 pdets, step_why = self._step_split(c, d, hsv, frame, min_area, margin, edge_px)
             if pdets:
                 log.debug("split a candidate at %s into %d parts", d.bbox, len(pdets))
-            if margin is not None:
+            if margin is not None and not settled:
                 if verdict is Robustness.SPLIT:
                     why = split_why
                 why = why or step_why
@@ -305,15 +308,12 @@ class LandmarkRecognizer:
         return self._all_coloured(pdets, hsv, frame), why and f"step part: {why}"
 
     def _ground(self, frame: "_Frame", d: Detection):
-        """The ground-plane prior of `d` as ``(dy_top, dy_foot) -> Verdict``, or None when it does not apply."""
+        """The ground-plane prior of `d` (a :class:`~naoslam.vision.ground.GroundPrior`), or None when it does not apply."""
         z_c = camera_height(frame.cam, self.config) if self.config.ground_prior else None
         if z_c is None:
             return None
-        hidden = foot_in_floor(frame.exclude, d.bbox)
-        # The probes move the top and the foot by a few offsets each: their rays are reused.
-        ray = functools.lru_cache(maxsize=None)(frame.cam.pixel_ray_robot)
-        return lambda dt, df: ground_verdict(frame.cam, d.bbox, d.centroid_px[0], d.angular_width_rad, z_c,
-                                             frame.profile, self.config, dt, df, hidden, ray)[0]
+        return GroundPrior(frame.cam, d.bbox, d.centroid_px[0], d.angular_width_rad, z_c, frame.profile, self.config,
+                           foot_in_floor(frame.exclude, d.bbox))
 
     def _candidate(self, contour, m, hsv, frame: "_Frame", colour: bool = True) -> Detection:
         """The detection of one contour (with its moments `m`): steps 4–7 and the additions' tests.
