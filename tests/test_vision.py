@@ -570,8 +570,16 @@ def test_a_ground_decision_hanging_on_a_thin_sliver_is_marginal():
     (d,) = [x for x in rec.detections if x.is_landmark]
     (c,), _ = cv2.findContours(rec.mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     assert d.bbox[1] + d.bbox[3] >= 298
-    # A prior that takes the landmark only with its foot within 10 px of where it is now.
-    ground = lambda dt, df: Verdict.LANDMARK if df > -10.0 else Verdict.FLOATING  # noqa: E731
+    class Ground:
+        """A prior that takes the landmark only with its foot within 10 px of where it is now."""
+
+        def __call__(self, dt, df):
+            return Verdict.LANDMARK if df > -10.0 else Verdict.FLOATING
+
+        def parts_rejected(self, dt, df):
+            return False
+
+    ground = Ground()
     h, w = img.shape[:2]
     args = (d, w, h, default_profile(), RecognizerConfig(), 0.25, 2, ground)
     assert robustness(*args, c) == (Robustness.MARGINAL, "ground")
