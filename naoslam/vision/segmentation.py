@@ -51,10 +51,11 @@ def binary_median(mask: np.ndarray, k: int) -> np.ndarray:
     """
     if k <= 1:
         return mask.copy()
-    total = cv2.boxFilter(mask, cv2.CV_32F, (k, k), normalize=False, borderType=cv2.BORDER_REPLICATE)
-    # Sums are multiples of 255: above (k²//2)·255 + 127 means at least k²//2 + 1 of 255.
-    _, out = cv2.threshold(total, (k * k // 2) * 255 + 127, 255, cv2.THRESH_BINARY)
-    return out.astype(np.uint8)
+    # Sums are multiples of 255: above (k²//2)·255 + 127 means at least k²//2 + 1 of 255. Up to
+    # k = 15 they fit 16 bits (255·k² < 2^16), the cheaper sum; compare gives the 0/255 image itself.
+    depth = cv2.CV_16U if 255 * k * k < 2**16 else cv2.CV_32F
+    total = cv2.boxFilter(mask, depth, (k, k), normalize=False, borderType=cv2.BORDER_REPLICATE)
+    return cv2.compare(total, (k * k // 2) * 255 + 127, cv2.CMP_GT)
 
 
 def effective_level(shape, level: int) -> int:
