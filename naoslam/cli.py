@@ -135,9 +135,10 @@ def _cmd_recognize(args) -> int:
 
     from pathlib import Path
 
-    from .vision import LandmarkRecognizer
+    from .vision import LandmarkRecognizer, RecognizerConfig
 
-    recognizer = LandmarkRecognizer(_load_profile(args.profile))
+    # Every candidate's score is printed: the rejected ones are described too.
+    recognizer = LandmarkRecognizer(_load_profile(args.profile), RecognizerConfig(describe_rejected=True))
     debug_dir = Path(args.debug_dir) if args.debug_dir else None
     if debug_dir is not None:
         debug_dir.mkdir(parents=True, exist_ok=True)
@@ -208,7 +209,7 @@ def _cmd_learn_landmark(args) -> int:
 
 def _learn_from_labels(args) -> int:
     """learn-landmark IMAGES_DIR --labels FILE: every labelled box is a sample; then how well it separates."""
-    from .vision import LandmarkProfile, LandmarkRecognizer, SampleError, learn_profile
+    from .vision import LandmarkProfile, LandmarkRecognizer, RecognizerConfig, SampleError, learn_profile
     from .vision.evaluation import RecognitionReport, colour_separation, label_rois, score_image
 
     if args.roi:
@@ -234,7 +235,8 @@ def _learn_from_labels(args) -> int:
         raise UsageError(" ".join(str(e).split())) from None
     profile.save(args.out)
     # How well the learned profile separates the labelled landmarks from everything else in those images.
-    rec = LandmarkRecognizer(profile)
+    # The other candidates' scores are compared: they are described too.
+    rec = LandmarkRecognizer(profile, RecognizerConfig(describe_rejected=True))
     scores, inside, outside = [], [], []
     for item, bgr in frames:
         dets = rec.detect(bgr)

@@ -76,7 +76,8 @@ class DetectionLike(Protocol):
     is_landmark : bool
         The recogniser's decision.
     score : float
-        Its confidence, 0..1.
+        Its confidence, 0..1; NaN for a rejected candidate whose colour was
+        not described (``naoslam.vision.RecognizerConfig.describe_rejected``).
     """
 
     bearing_rad: float
@@ -357,9 +358,11 @@ def _check_detection(i: int, d) -> tuple[float, float, bool]:
     w = real(f"detections[{i}].angular_width_rad", d.angular_width_rad, nonneg=True)
     if w >= math.pi:
         raise ValueError(f"detections[{i}].angular_width_rad must be below pi, got {w}")
-    real(f"detections[{i}].score", d.score)
     if not isinstance(d.is_landmark, (bool, np.bool_)):
         raise ValueError(f"detections[{i}].is_landmark must be a bool, got {d.is_landmark!r}")
+    # A rejected candidate may be undescribed (NaN score); a landmark has its score.
+    if d.is_landmark or not (isinstance(d.score, (float, np.floating)) and math.isnan(d.score)):
+        real(f"detections[{i}].score", d.score)
     return b, w, bool(d.is_landmark)
 
 

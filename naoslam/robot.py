@@ -313,9 +313,19 @@ class CameraImage:
 
     def pixel_ray_robot(self, u: float, v: float) -> np.ndarray:
         """Unit direction in the robot frame of the ray through pixel (u, v)."""
-        d_opt = np.array([(u - self.cx) / self.fx, (v - self.cy) / self.fy, 1.0])
-        d = self.optical_to_robot() @ d_opt
-        return d / np.linalg.norm(d)
+        # In Python floats on the kept rotation's entries: a recogniser asks for about 40 rays a
+        # frame, and NumPy's per-call overhead on 3-vectors (the product, the norm) was 5x the
+        # arithmetic. The same sums to within a unit in the last place.
+        r = self.__dict__.get("_optical_to_robot_rows")
+        if r is None:
+            r = tuple(float(t) for t in self.optical_to_robot().ravel())
+            object.__setattr__(self, "_optical_to_robot_rows", r)  # a cache, as optical_to_robot's
+        x, y = (u - self.cx) / self.fx, (v - self.cy) / self.fy
+        d0 = r[0] * x + r[1] * y + r[2]
+        d1 = r[3] * x + r[4] * y + r[5]
+        d2 = r[6] * x + r[7] * y + r[8]
+        n = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        return np.array((d0 / n, d1 / n, d2 / n))
 
     def bearing_of_pixel(self, u: float, v: float) -> float:
         """Bearing [rad] in the robot frame (counter-clockwise from x) of pixel (u, v)'s ray."""

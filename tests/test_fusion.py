@@ -261,6 +261,12 @@ def test_match_bad_input():
         match([Det(0.0, 0.1, True), Det(0.0, -0.1, True)], clusters)
     with pytest.raises(ValueError, match=r"detections\[0\].is_landmark"):
         match([Det(0.0, 0.1, "yes")], clusters)
+    # A rejected candidate may come undescribed (NaN score, RecognizerConfig.describe_rejected off); a landmark not.
+    assert match([Det(0.0, 0.1, False, math.nan)], clusters).observations == ()
+    with pytest.raises(ValueError, match=r"detections\[0\].score"):
+        match([Det(0.0, 0.1, True, math.nan)], clusters)
+    with pytest.raises(ValueError, match=r"detections\[0\].score"):
+        match([Det(0.0, 0.1, False, math.inf)], clusters)
     with pytest.raises(ValueError, match=r"detections\[0\]"):
         match([(0.0, 0.1, True, 0.9)], clusters)
     with pytest.raises(ValueError, match="detections"):

@@ -131,7 +131,7 @@ def test_cameraimage_cached_rotation_gives_the_same_rays():
     assert m is img.optical_to_robot() and not m.flags.writeable
     for u, v in [(0.0, 0.0), (3.3, 1.7), (5.9, 3.9)]:
         d = pose.rotation() @ CameraImage.optical_rotation() @ np.array([(u - 3.0) / 5.0, (v - 2.0) / 5.0, 1.0])
-        assert np.array_equal(img.pixel_ray_robot(u, v), d / np.linalg.norm(d))  # bit for bit, not approx
+        np.testing.assert_allclose(img.pixel_ray_robot(u, v), d / np.linalg.norm(d), rtol=0, atol=4e-16)
     # The cache is no field: another pose gets its own rotation, equality ignores the cache.
     other = dataclasses.replace(img, camera_pose=Pose3D(0, 0, 0.45, 0, 0, 0))
     np.testing.assert_allclose(other.pixel_ray_robot(3.0, 2.0), [1, 0, 0], atol=1e-12)

@@ -479,7 +479,7 @@ def test_a_borderline_candidate_is_decided_as_the_reference_decides(w, h):
     # Re-decided with the reference steps in its box: the reference's candidate, figure for figure.
     assert d.verdict == r.verdict and d.reason == r.reason
     assert d.centroid_px == r.centroid_px and d.bbox == r.bbox and d.area_px == r.area_px
-    assert d.shape == r.shape and d.score == pytest.approx(r.score, abs=1e-12)
+    assert d.shape == r.shape and d.score == pytest.approx(r.score, abs=1e-12, nan_ok=True)
 
 
 def test_fast_and_reference_agree_across_the_elongation_limit(rec):

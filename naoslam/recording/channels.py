@@ -134,8 +134,11 @@ def detections(t_s: float, dets) -> fm.ImageAnnotations:
         circles.append(fm.CircleAnnotation(timestamp=ts, position=fm.Point2(x=u, y=v), diameter=8.0, thickness=2.0,
                                            outline_color=colour, fill_color=colour))
         label = "landmark" if d.is_landmark else (getattr(d, "reason", "") or "rejected")
+        score = float(getattr(d, "score", math.nan))
+        if math.isfinite(score):  # an undescribed rejected candidate has none
+            label = f"{label} {score:.2f}"
         texts.append(fm.TextAnnotation(timestamp=ts, position=fm.Point2(x=x, y=max(0.0, y - 4.0)),
-                                       text=f"{label} {float(getattr(d, 'score', 0.0)):.2f}", font_size=14.0,
+                                       text=label, font_size=14.0,
                                        text_color=colour))
     return fm.ImageAnnotations(circles=circles, points=boxes, texts=texts)
 

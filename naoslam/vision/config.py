@@ -42,6 +42,15 @@ class RecognizerConfig:
     min_candidate_area_px : float
         Contours smaller than this [px at full resolution] are noise, not
         candidates: they are dropped without being reported.
+    describe_rejected : bool
+        Give every reported candidate its colour features and score. Off (the
+        default), a candidate rejected before the colour test (step 7 runs
+        last and can only reject) is reported with ``features`` None and
+        ``score`` NaN: its colour did not decide it. Describing them was a
+        sixth of a realistic frame's time (0.9 of 6.2 ms, the specks of a
+        textured floor most of it); the decisions are the same either way.
+        Tools that show or compare every candidate's score (``naoslam
+        detect``, ``learn-landmark``'s separation report) turn it on.
     roi : bool
         With `meanshift`, mean-shift only the boxes where the raw image is
         near the thresholds (see
@@ -179,6 +188,7 @@ class RecognizerConfig:
     meanshift_max_level: int = 1
     median_ksize: int = 5
     min_candidate_area_px: float = 25.0
+    describe_rejected: bool = False
     roi: bool = True
     roi_hue_margin: int = 10
     roi_sv_margin: int = 30
@@ -269,7 +279,7 @@ class RecognizerConfig:
         object.__setattr__(self, "step_min_px", check_number("step_min_px", self.step_min_px, 1.0, 1e4))
         object.__setattr__(self, "step_frac", check_number("step_frac", self.step_frac, 0.0, 1.0))
         for k in ("roi", "meanshift", "split_merged", "reject_side_border", "recheck", "ground_prior",
-                  "floor_model", "exposure_adapt", "step_split"):
+                  "floor_model", "exposure_adapt", "step_split", "describe_rejected"):
             if not isinstance(getattr(self, k), bool):
                 raise ValueError(f"{k} must be a bool, got {getattr(self, k)!r}")
         object.__setattr__(self, "roi_hue_margin",

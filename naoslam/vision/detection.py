@@ -91,9 +91,12 @@ class Detection:
         The decision: :attr:`Verdict.LANDMARK`, or the first test the
         candidate failed (``is_landmark`` is ``verdict is Verdict.LANDMARK``).
     score : float
-        Colour score (0..1) against the profile (:func:`compare_features`).
-    features : ColorFeatures
-        The Eq. 9 histogram and Eq. 10 moments of the candidate's pixels.
+        Colour score (0..1) against the profile (:func:`compare_features`);
+        NaN when the candidate was rejected before the colour test and not
+        described (``RecognizerConfig.describe_rejected`` off, the default).
+    features : ColorFeatures or None
+        The Eq. 9 histogram and Eq. 10 moments of the candidate's pixels; None
+        when not described (as `score`).
     shape : ShapeFeatures
     reason : str
         The verdict in words, with the figure and the limit that decided it
@@ -107,7 +110,7 @@ class Detection:
     angular_width_rad: float
     verdict: "Verdict"
     score: float
-    features: ColorFeatures
+    features: ColorFeatures | None
     shape: ShapeFeatures
     reason: str = ""
 
@@ -116,19 +119,28 @@ class Detection:
         """Passed every shape test and the colour comparison."""
         return self.verdict is Verdict.LANDMARK
 
+    @property
+    def described(self) -> bool:
+        """Whether it has its colour features and score (every landmark has)."""
+        return self.features is not None
+
     def as_dict(self, full: bool = False) -> dict:
-        """JSON-ready summary (the CLI's schema); `full` adds geometry, shape and features."""
+        """JSON-ready summary (the CLI's schema); `full` adds geometry, shape and features.
+
+        A candidate not described in colour has ``score`` and ``features`` null (JSON has no NaN).
+        """
         d = {
             "centroid": [round(self.centroid_px[0], 2), round(self.centroid_px[1], 2)],
             "bbox": list(self.bbox),
             "area": round(self.area_px, 1),
             "is_landmark": self.is_landmark,
             "verdict": self.verdict.value,
-            "score": round(self.score, 4),
+            "score": round(self.score, 4) if self.described else None,
         }
         if full:
             d.update(bearing_rad=self.bearing_rad, angular_width_rad=self.angular_width_rad,
-                     reason=self.reason, shape=self.shape.as_dict(), features=self.features.as_dict())
+                     reason=self.reason, shape=self.shape.as_dict(),
+                     features=self.features.as_dict() if self.features is not None else None)
         return d
 
 
@@ -163,7 +175,7 @@ def render_debug(bgr: np.ndarray, dets: Sequence[Detection], contours: Sequence[
         cv2.drawContours(out, [c], -1, colour, 2)
         u, v = (int(round(t)) for t in d.centroid_px)
         cv2.drawMarker(out, (u, v), colour, cv2.MARKER_CROSS, 12, 2)
-        label = f"{'LM' if d.is_landmark else 'no'} {d.score:.2f}"
+        label = f"{'LM' if d.is_landmark else 'no'}" + (f" {d.score:.2f}" if d.described else "")
         cv2.putText(out, label, (d.bbox[0], max(12, d.bbox[1] - 4)), cv2.FONT_HERSHEY_SIMPLEX, 0.45, colour, 1,
                     cv2.LINE_AA)
     return out

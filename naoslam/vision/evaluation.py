@@ -115,10 +115,13 @@ def colour_separation(labels: ImageLabels, detections: Sequence[Detection],
 
     With a profile that separates the landmark, the first are above its
     ``min_score`` and the second below it (or rejected for their shape).
+    Candidates not described in colour (``Detection.described`` False: see
+    ``RecognizerConfig.describe_rejected``) have no score and are left out.
     """
     boxes = [b.bbox for b in labels.boxes]
-    inside = [d.score for d in detections if any(_inside(d.centroid_px, b, slack) for b in boxes)]
-    outside = [d.score for d in detections if not any(_inside(d.centroid_px, b, slack) for b in boxes)]
+    described = [d for d in detections if d.described]
+    inside = [d.score for d in described if any(_inside(d.centroid_px, b, slack) for b in boxes)]
+    outside = [d.score for d in described if not any(_inside(d.centroid_px, b, slack) for b in boxes)]
     return inside, outside
 
 

@@ -96,7 +96,7 @@ class LandmarkRecognizer:
         dets, kept = [], []
         for _, parts, _ in entries:
             for p, pd in parts:
-                dets.append(pd)
+                dets.append(self._coloured(p, pd, hsv, frame) if self.config.describe_rejected else pd)
                 kept.append(p)
         order = sorted(range(len(dets)), key=lambda i: -dets[i].area_px)
         dets = [dets[i] for i in order]
@@ -139,11 +139,18 @@ class LandmarkRecognizer:
             m = cv2.moments(c)
             if float(m["m00"]) < min_area:
                 continue
-            d = self._candidate(c, m, hsv, frame)
+            # Without its colour when it fails an earlier test (the colour test can only reject):
+            # most candidates of a textured floor are specks too small to be a landmark.
+            d = self._candidate(c, m, hsv, frame, colour=False)
             verdict, why = Robustness.ROBUST, ""
             if margin is not None:
                 verdict, why = robustness(d, w, h, frame.profile, self.config, margin, edge_px, self._ground(frame, d),
                                          c)
+                if verdict is Robustness.MARGINAL and d.features is None:
+                    # As in _split: a NaN score is never a clear pass; decided again with the colour.
+                    d = self._coloured(c, d, hsv, frame)
+                    verdict, why = robustness(d, w, h, frame.profile, self.config, margin, edge_px,
+                                              self._ground(frame, d), c)
                 if verdict is Robustness.MARGINAL:
                     # Re-decided whole by the reference steps (recheck replaces every detection of a
                     # marginal candidate's region): the parts it splits into here would be dropped.
