@@ -28,6 +28,7 @@ offset moves a large region's figures less.
 """
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from dataclasses import replace
@@ -204,13 +205,21 @@ def robustness(d: Detection, w: int, h: int, p: LandmarkProfile, cfg: Recognizer
         return Robustness.ROBUST, ""
     if ground is not None:
         delta = cfg.recheck_rim_px * edge_px
-        dts, dfs = {-delta, 0.0, delta}, {-delta, 0.0, delta}
-        if contour is not None:
+        rim_probes = [(dt, df) for dt in (-delta, 0.0, delta) for df in (-delta, 0.0, delta)]
+
+        @functools.cache
+        def probes() -> list[tuple[float, float]]:
+            # The rim probes and, given the contour, those at its thin parts' ends: an opening
+            # (a region mask and a morphology pass), computed only when a verdict needs it.
+            if contour is None:
+                return rim_probes
             # A rim offset of delta on each side takes away parts up to 2·delta wide.
             dt, df = thin_ends(contour, d.bbox, 2 * int(math.ceil(delta)) + 1)
-            dts.add(dt)
-            dfs.add(df)
-        if all(ground.parts_rejected(dt, df) for dt in dts for df in dfs):
+            dts, dfs = {-delta, 0.0, delta, dt}, {-delta, 0.0, delta, df}
+            return [(a, b) for a in dts for b in dfs]
+
+        if (all(ground.parts_rejected(dt, df) for dt, df in rim_probes)
+                and all(ground.parts_rejected(dt, df) for dt, df in probes())):
             return Robustness.SETTLED, ""
     tests = {
         "area/perimeter²": min(band(s.compactness, p.min_compactness, True, m),
@@ -235,7 +244,7 @@ def robustness(d: Detection, w: int, h: int, p: LandmarkProfile, cfg: Recognizer
     if weak:
         return Robustness.MARGINAL, weak[0]
     if ground is not None:
-        verdicts = {ground(dt, df) for dt in dts for df in dfs}
+        verdicts = {ground(dt, df) for dt, df in probes()}
         if len(verdicts) > 1:
             return Robustness.MARGINAL, "ground"
         if verdicts != {Verdict.LANDMARK}:
@@ -314,6 +323,13 @@ def raw_apart(contour: np.ndarray, bbox, hsv: np.ndarray, profile: LandmarkProfi
     mask has two regions where the reduced one has one, and each is decided
     on its own. The raw pixels keep the seam; when they part the region into
     two candidate-sized pieces the decision is re-decided.
+
+    The recogniser probes it only when its mask was thresholded from a
+    smoothed image (mean-shift, a reduced level). At level 0 without
+    mean-shift the mask is this very threshold (less the floor's colour,
+    before the same median), so a region is one connected piece of it but
+    for the box border's median: the probe returned False on all 1,275
+    clear decisions of five labelled sets, 0.3 ms a landmark.
     """
     x, y, bw, bh = bbox
     region = region_mask(contour, bbox)

@@ -38,12 +38,14 @@ log = logging.getLogger(__name__)
 
 
 class _Frame(NamedTuple):
-    """What every candidate of one frame is decided with: the image, the floor's exclusion mask (or None)
-    and the profile with its thresholds for this frame's exposure."""
+    """What every candidate of one frame is decided with: the image, the floor's exclusion mask (or None),
+    the profile with its thresholds for this frame's exposure, and whether the mask was thresholded from a
+    smoothed image (mean-shift or a reduced level) rather than the raw pixels."""
 
     cam: CameraImage
     exclude: np.ndarray | None
     profile: LandmarkProfile
+    smoothed: bool = True
 
 
 class LandmarkRecognizer:
@@ -88,7 +90,7 @@ class LandmarkRecognizer:
         # The fast pipeline (no mean-shift, a pyramid level or ROI boxes) re-decides its marginal candidates.
         fast = lvl > 0 or self.config.roi or not self.config.meanshift
         margin = self.config.recheck_margin if self.config.recheck and fast else None
-        frame = _Frame(cam, exclude, prof)
+        frame = _Frame(cam, exclude, prof, smoothed=lvl > 0 or self.config.meanshift)
         entries = self._decide(contours, hsv, frame, min_area, margin, rim_unit(lvl, self.config))
         if margin is not None and any(why for _, _, why in entries):
             entries = recheck(bgr, mask, entries, prof, self.config,
@@ -175,10 +177,11 @@ class LandmarkRecognizer:
                 why = why or step_why
                 if not why and not pdets and not d.verdict.is_area:
                     # A clear decision may be on two regions the reduced mask's wider rim, or its
-                    # smoothing across a dark seam, bridged.
+                    # smoothing across a dark seam, bridged (no smoothing: the mask is the raw threshold,
+                    # which raw_apart cannot part).
                     min_px = (1.0 - margin) * frame.profile.min_area_frac * w * h
                     if ((not d.is_landmark and maybe_merged(c, d.bbox, 2 * edge_px + 1, min_px))
-                            or raw_apart(c, d.bbox, hsv, frame.profile, self.config, min_px)):
+                            or (frame.smoothed and raw_apart(c, d.bbox, hsv, frame.profile, self.config, min_px))):
                         why = "possibly merged"
             out.append((c, pdets if pdets else [(c, d)], why))
         return out
