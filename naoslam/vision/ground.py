@@ -64,7 +64,8 @@ from .features import median_of_counts
 from .profile import LandmarkProfile
 from .segmentation import binary_median, threshold_hsv
 
-__all__ = ["camera_height", "below_horizon", "horizon_top", "ground_figures", "ground_verdict", "parts_rejected",
+__all__ = ["camera_height", "below_horizon", "horizon_top", "ground_figures", "ground_verdict", "extreme_columns",
+           "parts_rejected",
            "GroundPrior", "floor_exclusion",
            "foot_in_floor"]
 
@@ -171,8 +172,15 @@ def ground_verdict(cam: CameraImage, bbox, u: float, angular_width_rad: float, z
     return Verdict.LANDMARK, ""
 
 
+def extreme_columns(cam: CameraImage, bbox) -> tuple[float, ...]:
+    """The columns [px] where a box's rays reach their extreme depressions along a row (see
+    :func:`parts_rejected`): its sides, its middle and the image's centre column when inside."""
+    x, _, bw, _ = bbox
+    return tuple({float(x), x + 0.5 * bw, float(x + bw), min(max(float(cam.cx), x), x + bw)})
+
+
 def parts_rejected(cam: CameraImage, bbox, z_c: float, p: LandmarkProfile, cfg: RecognizerConfig,
-                   dy_top: float = 0.0, dy_foot: float = 0.0, ray=None) -> bool:
+                   dy_top: float = 0.0, dy_foot: float = 0.0, ray=None, depressions=None) -> bool:
     """Whether the ground prior rejects the box and every part of it (any subset of its pixels).
 
     Every part's foot is no lower in the image than the box's, and its top no
@@ -191,17 +199,23 @@ def parts_rejected(cam: CameraImage, bbox, z_c: float, p: LandmarkProfile, cfg: 
 
     A candidate rejected so cannot be a landmark however its shape tests fall,
     nor can any region the full-resolution mask splits it into.
+
+    `depressions(v)`: the depressions [rad] of row `v`'s rays at
+    :func:`extreme_columns` (computed from `ray` when None; a caller probing
+    several offsets passes a memoised one).
     """
-    ray = cam.pixel_ray_robot if ray is None else ray
     x, y, bw, bh = bbox
     if y + bh + dy_foot >= cam.bgr.shape[0] - 1:
         return False  # the foot may be below the frame: no range from it
     band = cfg.horizon_margin_rad + math.atan(cfg.hidden_foot_px / cam.fy)
-    cols = {float(x), x + 0.5 * bw, float(x + bw), min(max(float(cam.cx), x), x + bw)}
+    if depressions is None:
+        ray = cam.pixel_ray_robot if ray is None else ray
+        cols = extreme_columns(cam, bbox)
 
-    def depression(v: float) -> list[float]:
-        return [math.asin(max(-1.0, min(1.0, -float(ray(u, v)[2])))) for u in cols]
+        def depressions(v: float) -> list[float]:
+            return [math.asin(max(-1.0, min(1.0, -float(ray(u, v)[2])))) for u in cols]
 
+    depression = depressions
     foot = depression(y + bh + dy_foot)
     if max(foot) < -band:
         return True
@@ -219,7 +233,9 @@ class GroundPrior:
 
     Calling it gives :func:`ground_verdict`'s verdict; :meth:`parts_rejected`
     whether that rejection holds for every part of the candidate
-    (:func:`parts_rejected`). The pixel rays are memoised across probes.
+    (:func:`parts_rejected`). The pixel rays, the rows' depressions and the
+    answers are memoised across probes (a candidate is probed at up to 16
+    offsets, with few distinct rows).
     """
 
     def __init__(self, cam: CameraImage, bbox, u: float, angular_width_rad: float, z_c: float, p: LandmarkProfile,
@@ -227,13 +243,27 @@ class GroundPrior:
         self.cam, self.bbox, self.u, self.width, self.z_c = cam, bbox, u, angular_width_rad, z_c
         self.profile, self.config, self.foot_hidden = p, cfg, foot_hidden
         self._ray = functools.lru_cache(maxsize=None)(cam.pixel_ray_robot)
+        self._cols = extreme_columns(cam, bbox)
+        self._depressions: dict[float, list[float]] = {}
+        self._rejected: dict[tuple[float, float], bool] = {}
+
+    def _row_depressions(self, v: float) -> list[float]:
+        d = self._depressions.get(v)
+        if d is None:
+            d = self._depressions[v] = [math.asin(max(-1.0, min(1.0, -float(self._ray(u, v)[2])))) for u in self._cols]
+        return d
 
     def __call__(self, dy_top: float = 0.0, dy_foot: float = 0.0) -> Verdict:
         return ground_verdict(self.cam, self.bbox, self.u, self.width, self.z_c, self.profile, self.config,
                               dy_top, dy_foot, self.foot_hidden, self._ray)[0]
 
     def parts_rejected(self, dy_top: float = 0.0, dy_foot: float = 0.0) -> bool:
-        return parts_rejected(self.cam, self.bbox, self.z_c, self.profile, self.config, dy_top, dy_foot, self._ray)
+        key = (dy_top, dy_foot)
+        r = self._rejected.get(key)
+        if r is None:
+            r = self._rejected[key] = parts_rejected(self.cam, self.bbox, self.z_c, self.profile, self.config, dy_top,
+                                                     dy_foot, depressions=self._row_depressions)
+        return r
 
 
 def floor_exclusion(hsv: np.ndarray, cam: CameraImage, p: LandmarkProfile, cfg: RecognizerConfig):
@@ -257,17 +287,19 @@ def floor_exclusion(hsv: np.ndarray, cam: CameraImage, p: LandmarkProfile, cfg: 
         if np.count_nonzero(inside[:, cols]) < cfg.floor_min_frac * max(1, np.count_nonzero(band_below[:, cols])):
             return None
     # The floor's colour from all its pixels (a floor straddling a threshold is one floor): every
-    # 4th of them in raster order, gathered by index (not a masked copy of the whole band), one
-    # channel a row.
-    px = band.reshape(-1, 3)[np.flatnonzero(band_below)[::4]].T.astype(np.int64, order="C")
-    # Hue turned so that the profile's hue centre sits mid-scale: no wrap inside a hue band.
+    # 4th of them in raster order, gathered by index (not a masked copy of the whole band).
+    px = band.reshape(-1, 3)[np.flatnonzero(band_below)[::4]]
+    counts = [np.bincount(px[:, c], minlength=256) for c in range(3)]
+    # Hue turned so that the profile's hue centre sits mid-scale: no wrap inside a hue band (the
+    # counts of the turned hues are the counts rolled).
     shift = int(round(90.0 - p.hue_centre))
-    px[0] = np.mod(px[0] + shift, 180)
+    counts[0] = np.roll(counts[0][:180], shift)
     # Medians of small integers (and of twice the deviations from a median, integers too) from
-    # their counts: np.median's values, without sorting the pixels.
-    med = np.array([median_of_counts(np.bincount(px[c])) for c in range(3)])
-    mad = np.array([median_of_counts(np.bincount(np.abs(2 * px[c] - int(2 * med[c])))) / 2.0
-                    for c in range(3)]) * 1.4826
+    # their counts: np.median's values, without sorting the pixels; the deviations' counts are
+    # the levels' counts gathered by deviation (exact integers in float64).
+    med = np.array([median_of_counts(k) for k in counts])
+    mad = np.array([median_of_counts(np.bincount(np.abs(2 * np.arange(k.size) - int(2 * m)), weights=k)) / 2.0
+                    for k, m in zip(counts, med)]) * 1.4826
     half = np.maximum(cfg.floor_k * mad, np.asarray(cfg.floor_min_halfwidth, dtype=np.float64))
     lo, hi = med - half, med + half
     # Its shadows: the same hue and saturation at less light (a shadow scales R, G, B alike).

@@ -218,6 +218,7 @@ def robustness(d: Detection, w: int, h: int, p: LandmarkProfile, cfg: Recognizer
             dts, dfs = {-delta, 0.0, delta, dt}, {-delta, 0.0, delta, df}
             return [(a, b) for a in dts for b in dfs]
 
+        # GroundPrior memoises its answers: the rim probes are not computed again in probes().
         if (all(ground.parts_rejected(dt, df) for dt, df in rim_probes)
                 and all(ground.parts_rejected(dt, df) for dt, df in probes())):
             return Robustness.SETTLED, ""
