@@ -12,7 +12,7 @@ from naoslam.robot import CameraImage, Pose3D
 from naoslam.vision import LandmarkRecognizer, RecognizerConfig, Verdict, default_profile
 from naoslam.vision.evaluation import match_landmarks
 from naoslam.vision.exposure import adapt_to_exposure, exposure_v_min
-from naoslam.vision.ground import below_horizon, floor_exclusion, horizon_top
+from naoslam.vision.ground import below_horizon, floor_exclusion, horizon_top, keep_below_horizon
 from naoslam.vision.recheck import Robustness, robustness
 from naoslam.vision.split import split_at_steps, step_jumps
 
@@ -94,6 +94,19 @@ def test_the_floor_model_takes_out_the_floors_shadow_too():
     assert out[75, 50] == 255 and out[100, 50] == 255 and out[75, 105] == 0 and out[20, 50] == 0
     no_shadow = floor_exclusion(hsv, cam, p, replace(cfg, floor_shadow_v_frac=1.0))
     assert no_shadow[75, 50] == 0 and no_shadow[100, 50] == 255
+
+
+@pytest.mark.parametrize("roll, pitch, yaw", [(0.0, 0.2, 0.0), (0.3, 0.25, -0.4), (-1.2, 0.1, 0.2), (0.05, -0.3, 0.0),
+                                              (3.0, 0.4, 1.0)])
+def test_keep_below_horizon_zeroes_exactly_what_below_horizon_excludes(roll, pitch, yaw):
+    h, w = 90, 120
+    cam = CameraImage(np.zeros((h, w, 3), np.uint8), 0.0, "top", 80.0, 80.0, w / 2, h / 2,
+                      Pose3D(z=0.5, roll=roll, pitch=pitch, yaw=yaw))
+    img = np.random.default_rng(4).integers(1, 256, (h, w), dtype=np.uint8)
+    for first in (0, 37):
+        below = below_horizon(cam, first)
+        kept = keep_below_horizon(img[first:].copy(), cam, first)
+        assert np.array_equal(kept, np.where(below, img[first:], 0))
 
 
 def _region(spans, h=200):

@@ -65,7 +65,7 @@ from .profile import LandmarkProfile
 from .segmentation import binary_median, threshold_hsv
 
 __all__ = ["camera_height", "below_horizon", "horizon_top", "ground_figures", "ground_verdict", "extreme_columns",
-           "parts_rejected",
+           "parts_rejected", "keep_below_horizon",
            "GroundPrior", "floor_exclusion",
            "foot_in_floor"]
 
@@ -96,6 +96,26 @@ def below_horizon(cam: CameraImage, first_row: int = 0) -> np.ndarray:
     # row + col < 0 as col < -row: the same booleans (a rounded sum keeps its exact sum's sign)
     # without an (H, W) float64 sum.
     return col[np.newaxis, :] < -row[:, np.newaxis]
+
+
+def keep_below_horizon(img: np.ndarray, cam: CameraImage, first_row: int = 0) -> np.ndarray:
+    """`img` (rows `first_row` .. H−1 of a frame, 2-D) with its pixels above the horizon set to 0, in place.
+
+    The same pixels as :func:`below_horizon`'s mask, without building it: the
+    column term is linear in the column, so a row is below the horizon
+    wholly (its largest column term is), not at all (its smallest is not),
+    or in part; only the rows in part (those the horizon crosses, a few
+    unless the camera rolls) are compared pixel by pixel.
+    """
+    col, row = _horizon_terms(cam, first_row)
+    all_below = col.max() < -row
+    none_below = ~(col.min() < -row)
+    img[none_below] = 0
+    part = np.flatnonzero(~all_below & ~none_below)
+    if part.size:
+        r0, r1 = int(part[0]), int(part[-1]) + 1  # the crossed rows are consecutive (row is linear in v)
+        img[r0:r1][~(col[np.newaxis, :] < -row[r0:r1, np.newaxis])] = 0
+    return img
 
 
 def horizon_top(cam: CameraImage) -> int:
@@ -321,7 +341,7 @@ def floor_exclusion(hsv: np.ndarray, cam: CameraImage, p: LandmarkProfile, cfg: 
         box = cv2.bitwise_or(cv2.inRange(sub, (float(h_lo), *sv_lo), (179.0, *sv_hi)),
                              cv2.inRange(sub, (0.0, *sv_lo), (float(h_hi), *sv_hi)))
     out = np.zeros(hsv.shape[:2], np.uint8)
-    out[top:] = cv2.bitwise_and(box, box, mask=below_horizon(cam, top).view(np.uint8))
+    out[top:] = keep_below_horizon(box, cam, top)
     # The floor's texture leaves isolated pixels outside the box; the median (the mask's own
     # step 3 filter) closes them, so they neither start candidates nor mean-shift boxes.
     k = cfg.floor_median_ksize

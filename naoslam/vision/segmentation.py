@@ -185,7 +185,8 @@ def segment(bgr: np.ndarray, profile: LandmarkProfile, config: RecognizerConfig 
         mask = upsample(mask, lvl, (w, h))
         cv2.threshold(mask, 127, 255, cv2.THRESH_BINARY, dst=mask)
     if exclude is not None:
-        mask = cv2.bitwise_and(mask, cv2.bitwise_not(exclude))
+        # mask AND NOT exclude, in one pass: on 0/255 images the saturating difference is that.
+        mask = cv2.subtract(mask, exclude)
     if config.median_ksize > 1:
         mask = binary_median(mask, config.median_ksize)
     return mask, seg, lvl
