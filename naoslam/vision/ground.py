@@ -308,7 +308,9 @@ def floor_exclusion(hsv: np.ndarray, cam: CameraImage, p: LandmarkProfile, cfg: 
             return None
     # The floor's colour from all its pixels (a floor straddling a threshold is one floor): every
     # 4th of them in raster order, gathered by index (not a masked copy of the whole band).
-    px = band.reshape(-1, 3)[np.flatnonzero(band_below)[::4]]
+    flat = band.reshape(-1, 3)
+    # (A band wholly below the horizon, the usual case: every 4th pixel is a strided view.)
+    px = flat[::4] if n_below == band_below.size else flat[np.flatnonzero(band_below)[::4]]
     counts = [np.bincount(px[:, c], minlength=256) for c in range(3)]
     # Hue turned so that the profile's hue centre sits mid-scale: no wrap inside a hue band (the
     # counts of the turned hues are the counts rolled).
