@@ -183,3 +183,14 @@ def test_bench_suite_runs_quick():
     rows = {r.name.split(" (")[0]: r for r in bench_recording.run(quick=True)}
     assert rows["MCAP per cycle vs JSONL line"].value > 0 and rows["MCAP per cycle vs JSONL line"].baseline > 0
     assert 0 < rows["MCAP share of a segment run's wall time"].value < 100
+
+
+def test_detections_channel_labels_a_score_only_where_there_is_one():
+    from types import SimpleNamespace
+
+    lm = SimpleNamespace(bbox=(10, 20, 30, 60), centroid_px=(25.0, 50.0), is_landmark=True, score=0.83, reason="")
+    bare = SimpleNamespace(bbox=(100, 20, 8, 8), centroid_px=(104.0, 24.0), is_landmark=False, score=math.nan,
+                           reason="area 2.1e-04 of the image below min_area_frac 1.0e-03")
+    data = ch.detections(1.5, [lm, bare]).encode()  # foxglove's protobuf: the texts are in its bytes
+    assert b"landmark 0.83" in data and bare.reason.encode() in data
+    assert b"nan" not in data.lower()  # an undescribed candidate's label has no score, not "nan"
