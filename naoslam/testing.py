@@ -548,7 +548,12 @@ def _check_nonblocking(robot, cmd: Pose2D, expect, pos_tol: float, ang_tol: floa
 
     before = robot.getOdometry()
     robot.startWalkTo(cmd.x, cmd.y, cmd.theta)
-    robot.getScan()  # the walk is under way
+    # Stopped once under way: the odometry has moved (polled; a robot on sensor time does not move
+    # between sensor calls and is stopped as it starts). Not after a scan: over HIL, whose clock runs
+    # 8x real time, waiting for a scan was most of this 0.1 m walk, and on a loaded machine all of it.
+    for _ in range(200):
+        if not robot.isWalking() or _progress(before, robot.getOdometry(), cmd) > 0.02:
+            break
     robot.stop()
     stopped = robot.waitWalk()
     expect(isinstance(stopped, WalkResult) and not stopped.completed and stopped.reason == "stopped",
