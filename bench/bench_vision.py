@@ -602,14 +602,17 @@ def run(quick: bool = False) -> list[Row]:
         learned = LandmarkRecognizer(learn_profile([s.image for s in train], [s.truths[0].bbox for s in train]))
         ev_learned = evaluate(learned, samples)
         same = sum(a == b for a, b in zip(ev_fast.decisions, ev_ref.decisions)) / len(samples)
-        timed = samples[: 4 if quick else 40]
-        repeat = 1 if quick else 3
+        # Timed on the whole set: a frame with a marginal candidate costs its re-decision's mean-shift
+        # (15-50 ms), so a subset's mean depends on how many such frames it happens to hold.
+        timed = samples[:4] if quick else samples
+        repeat = 1 if quick else 2
         # CPU time of this thread (OpenCV runs in it with one thread) is what "on one core"
-        # means on a shared machine; wall time is shown too.
+        # means on a shared machine; wall time is shown too. The reference (a baseline for the
+        # ratio, 20x slower) is timed once.
         c_fast = time_per_frame(fast, timed, time.thread_time, repeat)
-        c_ref = time_per_frame(ref, timed, time.thread_time, repeat)
+        c_ref = time_per_frame(ref, timed, time.thread_time, 1)
         t_fast = timeit(lambda: [fast.detect(s.image) for s in timed], repeat=repeat) / len(timed)
-        t_ref = timeit(lambda: [ref.detect(s.image) for s in timed], repeat=repeat) / len(timed)
+        t_ref = timeit(lambda: [ref.detect(s.image) for s in timed], repeat=1) / len(timed)
         # The floor additions (ground-plane prior, floor colour model): what they cost on the usual frames,
         # and what they buy on green floors (a turf field with white lines, a green carpet).
         plain = LandmarkRecognizer(config=RecognizerConfig(ground_prior=False, floor_model=False))
@@ -620,7 +623,7 @@ def run(quick: bool = False) -> list[Row]:
         ev_field, ev_field_ref, ev_field_paper = (evaluate(r, field) for r in (fast, ref, paper))
         ev_bare, ev_bare_paper = evaluate(fast, bare), evaluate(paper, bare)
         same_field = sum(a == b for a, b in zip(ev_field.decisions, ev_field_ref.decisions)) / len(field)
-        c_field = time_per_frame(fast, field[: 4 if quick else 40], time.thread_time, repeat)
+        c_field = time_per_frame(fast, field[:4] if quick else field, time.thread_time, repeat)
     ce = np.array(ev_fast.centroid_err_px) if ev_fast.centroid_err_px else np.array([math.nan])
     be = np.degrees(np.array(ev_fast.bearing_err_rad)) if ev_fast.bearing_err_rad else np.array([math.nan])
     n = len(samples)

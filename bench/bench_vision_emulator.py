@@ -139,12 +139,15 @@ def run(quick: bool = False) -> list[Row]:
         same_all = sum(a == b for a, b in zip(ev_fast.decisions, ev_ref.decisions)) / n
         same = sum(a == b for a, b in zip(_scored(ev_fast.decisions, samples),
                                           _scored(ev_ref.decisions, samples))) / n
-        timed = samples[: 8 if quick else 40]
-        repeat = 1 if quick else 3
+        # Timed on the whole set (see bench.bench_vision.run): a subset's mean depends on how many
+        # frames with a re-decision it holds.
+        timed = samples[:8] if quick else samples
+        repeat = 1 if quick else 2
         # CPU time of this thread (OpenCV runs in it with one thread) is what "on one core"
-        # means on a shared machine; wall time is shown too.
-        c_fast, c_ref = (time_per_frame(r, timed, time.thread_time, repeat) for r in (fast, ref))
-        w_fast, w_ref = (time_per_frame(r, timed, time.perf_counter, repeat) for r in (fast, ref))
+        # means on a shared machine; wall time is shown too. The reference (the ratio's
+        # baseline) is timed once.
+        c_fast, c_ref = (time_per_frame(r, timed, time.thread_time, k) for r, k in ((fast, repeat), (ref, 1)))
+        w_fast, w_ref = (time_per_frame(r, timed, time.perf_counter, k) for r, k in ((fast, repeat), (ref, 1)))
     return [
         Row(SUITE, "pipeline CPU time per 640x480 emulator frame, 1 thread", c_fast * 1e3, "ms", c_ref * 1e3,
             c_ref / c_fast, "<= 5 ms; ratio to full-res pipeline", c_fast <= 0.005),

@@ -18,10 +18,10 @@ Scoring is :func:`bench.bench_vision.evaluate`'s and the rows are
 :func:`bench.bench_vision_emulator.score_rows`' (overall, per tag, per
 distance), plus false landmarks per image, overall and on the bare-field
 images (target: at most 0.01); and the speed rows: CPU time per frame
-(``time.process_time``, OpenCV on one thread) of the default (fast)
-pipeline against the full-resolution reference (``RecognizerConfig.reference()``)
-in the same run, their ratio, and the fraction of images on which both
-decide the same (target 1.0).
+(``time.process_time``, OpenCV on one thread, over the whole set) of the
+default (fast) pipeline against the full-resolution reference
+(``RecognizerConfig.reference()``) in the same run, their ratio, and the
+fraction of images on which both decide the same (target 1.0).
 """
 from __future__ import annotations
 
@@ -62,7 +62,8 @@ def speed_rows(fast, ref, samples, timed, repeat: int, suite: str = SUITE, fast_
     ev_f = evaluate(fast_decided if fast_decided is not None else fast, samples)
     ev_r = evaluate(ref, samples)
     same = sum(a == b for a, b in zip(ev_f.decisions, ev_r.decisions)) / max(len(samples), 1)
-    c_fast, c_ref = (time_per_frame(r, timed, time.process_time, repeat) for r in (fast, ref))
+    # The reference (the ratio's baseline, 15-20x slower) is timed once.
+    c_fast, c_ref = (time_per_frame(r, timed, time.process_time, k) for r, k in ((fast, repeat), (ref, 1)))
     return [
         Row(suite, "pipeline CPU time per 640x480 realistic frame, 1 thread", c_fast * 1e3, "ms", c_ref * 1e3,
             c_ref / c_fast, "<= 5 ms; ratio to full-res pipeline", c_fast <= 0.005),
@@ -87,8 +88,10 @@ def run(quick: bool = False) -> list[Row]:
         rows = score_rows(memo, samples, suite=SUITE, label="realistic, ")
         rows += false_landmark_rows(memo, samples)
         ref = LandmarkRecognizer(config=RecognizerConfig.reference())
-        # Timed on every fifth image (every kind, through the whole set: the kinds cycle by index).
-        timed = samples[:6] if quick else samples[::5]
+        # Timed on the whole set: a frame with a marginal candidate costs its re-decision's mean-shift
+        # (15-50 ms; 25 of the 180 frames), so a subset's mean depends on how many it holds (every
+        # fifth image held 3 of 36 and gave 4.5-4.8 ms against 6.4 ms on all).
+        timed = samples[:6] if quick else samples
         rows = speed_rows(fast, ref, samples, timed, 1 if quick else 2, fast_decided=memo) + rows
     rows.append(Row(SUITE, "generation time per image (rendering + labels, or cache read)", gen_s * 1e3, "ms",
                     None, None, None, None))
