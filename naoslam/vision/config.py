@@ -47,10 +47,11 @@ class RecognizerConfig:
         default), a candidate rejected before the colour test (step 7 runs
         last and can only reject) is reported with ``features`` None and
         ``score`` NaN: its colour did not decide it. Describing them was a
-        sixth of a realistic frame's time (0.9 of 6.2 ms, the specks of a
-        textured floor most of it); the decisions are the same either way.
-        Tools that show or compare every candidate's score (``naoslam
-        detect``, ``learn-landmark``'s separation report) turn it on.
+        sixth of a realistic frame's time (0.9 of 6.2 ms on every fifth
+        frame of the realistic set, the specks of a textured floor most of
+        it); the decisions are the same either way. Tools that show or
+        compare every candidate's score (``naoslam recognize``,
+        ``learn-landmark``'s separation report) turn it on.
     roi : bool
         With `meanshift`, mean-shift only the boxes where the raw image is
         near the thresholds (see
