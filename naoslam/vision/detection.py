@@ -140,7 +140,7 @@ class Detection:
         if full:
             d.update(bearing_rad=self.bearing_rad, angular_width_rad=self.angular_width_rad,
                      reason=self.reason, shape=self.shape.as_dict(),
-                     features=self.features.as_dict() if self.features is not None else None)
+                     features=self.features.as_dict() if self.described else None)
         return d
 
 

@@ -65,7 +65,7 @@ from .profile import LandmarkProfile
 from .segmentation import binary_median, threshold_hsv
 
 __all__ = ["camera_height", "below_horizon", "horizon_top", "ground_figures", "ground_verdict", "extreme_columns",
-           "parts_rejected", "keep_below_horizon",
+           "row_depressions", "parts_rejected", "keep_below_horizon",
            "GroundPrior", "floor_exclusion",
            "foot_in_floor"]
 
@@ -199,6 +199,11 @@ def extreme_columns(cam: CameraImage, bbox) -> tuple[float, ...]:
     return tuple({float(x), x + 0.5 * bw, float(x + bw), min(max(float(cam.cx), x), x + bw)})
 
 
+def row_depressions(ray, cols, v: float) -> list[float]:
+    """The depressions [rad] (below the horizon positive) of the rays ``ray(u, v)`` of row `v` at columns `cols`."""
+    return [math.asin(max(-1.0, min(1.0, -float(ray(u, v)[2])))) for u in cols]
+
+
 def parts_rejected(cam: CameraImage, bbox, z_c: float, p: LandmarkProfile, cfg: RecognizerConfig,
                    dy_top: float = 0.0, dy_foot: float = 0.0, ray=None, depressions=None) -> bool:
     """Whether the ground prior rejects the box and every part of it (any subset of its pixels).
@@ -220,9 +225,9 @@ def parts_rejected(cam: CameraImage, bbox, z_c: float, p: LandmarkProfile, cfg: 
     A candidate rejected so cannot be a landmark however its shape tests fall,
     nor can any region the full-resolution mask splits it into.
 
-    `depressions(v)`: the depressions [rad] of row `v`'s rays at
-    :func:`extreme_columns` (computed from `ray` when None; a caller probing
-    several offsets passes a memoised one).
+    `depressions(v)`: :func:`row_depressions` of row `v` at
+    :func:`extreme_columns` (from `ray` when None; a caller probing several
+    offsets passes a memoised one).
     """
     x, y, bw, bh = bbox
     if y + bh + dy_foot >= cam.bgr.shape[0] - 1:
@@ -230,18 +235,13 @@ def parts_rejected(cam: CameraImage, bbox, z_c: float, p: LandmarkProfile, cfg: 
     band = cfg.horizon_margin_rad + math.atan(cfg.hidden_foot_px / cam.fy)
     if depressions is None:
         ray = cam.pixel_ray_robot if ray is None else ray
-        cols = extreme_columns(cam, bbox)
-
-        def depressions(v: float) -> list[float]:
-            return [math.asin(max(-1.0, min(1.0, -float(ray(u, v)[2])))) for u in cols]
-
-    depression = depressions
-    foot = depression(y + bh + dy_foot)
+        depressions = functools.partial(row_depressions, ray, extreme_columns(cam, bbox))
+    foot = depressions(y + bh + dy_foot)
     if max(foot) < -band:
         return True
     if p.height_m is None or y + dy_top <= 0:
         return False
-    top = depression(y + dy_top)
+    top = depressions(y + dy_top)
     if min(top) <= band:
         return False
     tallest = z_c - z_c / math.tan(max(foot)) * math.tan(min(top))
@@ -270,7 +270,7 @@ class GroundPrior:
     def _row_depressions(self, v: float) -> list[float]:
         d = self._depressions.get(v)
         if d is None:
-            d = self._depressions[v] = [math.asin(max(-1.0, min(1.0, -float(self._ray(u, v)[2])))) for u in self._cols]
+            d = self._depressions[v] = row_depressions(self._ray, self._cols, v)
         return d
 
     def __call__(self, dy_top: float = 0.0, dy_foot: float = 0.0) -> Verdict:

@@ -146,13 +146,7 @@ class LandmarkRecognizer:
             d = self._candidate(c, m, hsv, frame, colour=False)
             verdict, why = Robustness.ROBUST, ""
             if margin is not None:
-                verdict, why = robustness(d, w, h, frame.profile, self.config, margin, edge_px, self._ground(frame, d),
-                                         c)
-                if verdict is Robustness.MARGINAL and d.features is None:
-                    # As in _split: a NaN score is never a clear pass; decided again with the colour.
-                    d = self._coloured(c, d, hsv, frame)
-                    verdict, why = robustness(d, w, h, frame.profile, self.config, margin, edge_px,
-                                              self._ground(frame, d), c)
+                d, verdict, why = self._robustness(c, d, hsv, frame, margin, edge_px)
                 if verdict is Robustness.MARGINAL:
                     # Re-decided whole by the reference steps (recheck replaces every detection of a
                     # marginal candidate's region): the parts it splits into here would be dropped.
@@ -294,13 +288,8 @@ class LandmarkRecognizer:
         pdets = self._parts(parts, hsv, frame, min_area)
         if margin is not None:
             for i, (p, pd) in enumerate(pdets):
-                verdict, pwhy = robustness(pd, w, h, frame.profile, self.config, margin, edge_px,
-                                           self._ground(frame, pd), p)
-                if verdict is Robustness.MARGINAL and pd.features is None:
-                    # As in _split: a NaN score is never a clear pass; decided again with the colour.
-                    pdets[i] = p, pd = p, self._coloured(p, pd, hsv, frame)
-                    verdict, pwhy = robustness(pd, w, h, frame.profile, self.config, margin, edge_px,
-                                               self._ground(frame, pd), p)
+                pd, verdict, pwhy = self._robustness(p, pd, hsv, frame, margin, edge_px)
+                pdets[i] = p, pd
                 why = why or (pwhy if verdict is Robustness.MARGINAL else "")
         # The cut explains the region only as landmarks side by side: two of its parts are, or every
         # part of a landmark's size is one (a plant or a bush cut into strips is not: it stays one
@@ -316,6 +305,18 @@ class LandmarkRecognizer:
         if not (found >= 2 or (big and all(pd.is_landmark for pd in big))):
             return None, why and f"step part: {why}"
         return self._all_coloured(pdets, hsv, frame), why and f"step part: {why}"
+
+    def _robustness(self, contour, d: Detection, hsv, frame: "_Frame", margin, edge_px):
+        """``(d, verdict, why)`` of :func:`~naoslam.vision.recheck.robustness` on a candidate or part; one found
+        marginal without its colour (a NaN score is never a clear pass) is classed again with it, and `d` is
+        then the coloured detection. The ground prior (its memoised probes) serves both."""
+        h, w = hsv.shape[:2]
+        ground = self._ground(frame, d)
+        verdict, why = robustness(d, w, h, frame.profile, self.config, margin, edge_px, ground, contour)
+        if verdict is Robustness.MARGINAL and d.features is None:
+            d = self._coloured(contour, d, hsv, frame)
+            verdict, why = robustness(d, w, h, frame.profile, self.config, margin, edge_px, ground, contour)
+        return d, verdict, why
 
     def _ground(self, frame: "_Frame", d: Detection):
         """The ground-plane prior of `d` (a :class:`~naoslam.vision.ground.GroundPrior`), or None when it does not apply."""
