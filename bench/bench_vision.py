@@ -40,7 +40,7 @@ SUITE = "vision"
 __all__ = [
     "SUITE", "run", "Box", "Sphere", "Scene", "Truth", "LabelledImage", "Evaluation",
     "nao_top_camera", "render", "random_scene", "synthetic_set", "training_samples", "evaluate",
-    "green_field_scene", "green_field_set",
+    "green_field_scene", "green_field_set", "frame_times", "time_per_frame", "one_opencv_thread",
 ]
 
 W, H = 640, 480
@@ -541,6 +541,16 @@ def one_opencv_thread():
         yield
     finally:
         cv2.setNumThreads(threads)
+
+
+def frame_times(rec, samples, clock) -> list[float]:
+    """``rec.detect`` timed image by image over `samples` with `clock` [s], in the samples' order."""
+    out = []
+    for s in samples:
+        t0 = clock()
+        rec.detect(s.image)
+        out.append(clock() - t0)
+    return out
 
 
 def time_per_frame(rec, samples, clock, repeat: int) -> float:

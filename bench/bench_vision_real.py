@@ -21,14 +21,22 @@ images (target: at most 0.01); and the speed rows: CPU time per frame
 (``time.process_time``, OpenCV on one thread, over the whole set) of the
 default (fast) pipeline against the full-resolution reference
 (``RecognizerConfig.reference()``) in the same run, their ratio, and the
-fraction of images on which both decide the same (target 1.0).
+fraction of images on which both decide the same (target 1.0); the fast
+pipeline's per-frame spread (median, 95th percentile and largest frame: a
+frame with a re-decision runs mean-shift on its candidate's box); and the
+trade that the 5 ms target meets: the fast pipeline without its re-decisions
+(``RecognizerConfig(recheck=False)``), its time, ratio and agreement with the
+reference.
 """
 from __future__ import annotations
 
 import time
 
 from bench import Row
-from bench.bench_vision import evaluate, one_opencv_thread, time_per_frame
+import statistics
+from dataclasses import replace
+
+from bench.bench_vision import evaluate, frame_times, one_opencv_thread, time_per_frame
 from bench.bench_vision_emulator import DetectOnce, score_rows
 
 SUITE = "vision-real-scenes"
@@ -59,16 +67,32 @@ def speed_rows(fast, ref, samples, timed, repeat: int, suite: str = SUITE, fast_
 
     `fast_decided`: `fast` wrapped in a :class:`DetectOnce` that has seen `samples` (not detected again).
     """
+    from naoslam.vision import LandmarkRecognizer
+
     ev_f = evaluate(fast_decided if fast_decided is not None else fast, samples)
     ev_r = evaluate(ref, samples)
-    same = sum(a == b for a, b in zip(ev_f.decisions, ev_r.decisions)) / max(len(samples), 1)
+    n = max(len(samples), 1)
+    same = sum(a == b for a, b in zip(ev_f.decisions, ev_r.decisions)) / n
+    # Without its re-decisions: what the fast pipeline costs and how often it then decides otherwise.
+    plain = LandmarkRecognizer(fast.profile, replace(fast.config, recheck=False))
+    ev_p = evaluate(plain, samples)
+    same_plain = sum(a == b for a, b in zip(ev_p.decisions, ev_r.decisions)) / n
     # The reference (the ratio's baseline, 15-20x slower) is timed once.
-    c_fast, c_ref = (time_per_frame(r, timed, time.process_time, k) for r, k in ((fast, repeat), (ref, 1)))
+    c_fast, c_ref, c_plain = (time_per_frame(r, timed, time.process_time, k)
+                              for r, k in ((fast, repeat), (ref, 1), (plain, repeat)))
+    each = sorted(frame_times(fast, timed, time.process_time))
+    p95 = each[min(len(each) - 1, int(0.95 * len(each)))]
     return [
         Row(suite, "pipeline CPU time per 640x480 realistic frame, 1 thread", c_fast * 1e3, "ms", c_ref * 1e3,
             c_ref / c_fast, "<= 5 ms; ratio to full-res pipeline", c_fast <= 0.005),
         Row(suite, f"same decisions as full-res ({len(samples)} images)", same, "frac", 1.0, same, "1.0",
             same == 1.0),
+        Row(suite, f"pipeline CPU time per frame, median (95th pct {p95 * 1e3:.1f} ms, largest {each[-1] * 1e3:.1f} ms)",
+            statistics.median(each) * 1e3, "ms", None, None, None, None),
+        Row(suite, "without re-decisions (recheck=False): CPU time per frame", c_plain * 1e3, "ms", c_ref * 1e3,
+            c_ref / c_plain, None, None),
+        Row(suite, f"without re-decisions: same decisions as full-res ({len(samples)} images)", same_plain,
+            "frac", 1.0, same_plain, None, None),
         Row(suite, "full-res pipeline precision / recall", ev_r.precision, "", None, ev_r.recall,
             "ratio column: its recall", None),
     ]

@@ -114,3 +114,10 @@ def test_the_suite_runs_quick(quick_set, monkeypatch):
     assert same.value == 1.0 and same.ok
     speed = rows["pipeline CPU time per 640x480 realistic frame, 1 thread"]
     assert speed.value > 0 and speed.ratio == pytest.approx(speed.baseline / speed.value)
+    # The trade the target meets: without the re-decisions, timed against the same reference.
+    plain = rows["without re-decisions (recheck=False): CPU time per frame"]
+    assert plain.value > 0 and plain.baseline == speed.baseline
+    agree = rows["without re-decisions: same decisions as full-res (12 images)"]
+    assert 0.0 <= agree.value <= 1.0 and agree.ratio == agree.value
+    spread = next(r for name, r in rows.items() if name.startswith("pipeline CPU time per frame, median"))
+    assert 0 < spread.value
