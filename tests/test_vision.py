@@ -235,6 +235,8 @@ def test_bad_constructor_arguments():
         RecognizerConfig(split_max_width=1.5)
     with pytest.raises(ValueError, match="split_part_elongation"):
         RecognizerConfig(split_part_elongation=0.5)
+    with pytest.raises(ValueError, match="split_part_extent"):
+        RecognizerConfig(split_part_extent=0.9)
     with pytest.raises(ValueError, match="h_min"):
         LandmarkProfile(h_min=200)
     with pytest.raises(ValueError, match="s_min"):

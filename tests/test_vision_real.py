@@ -76,6 +76,31 @@ def test_rendering_is_deterministic():
     assert a.truths == b.truths and a.tags == b.tags
 
 
+@pytest.mark.parametrize("seed, index", [(2026, 79), (31, 73), (97, 43)])
+def test_a_green_plants_core_is_no_landmark(seed, index):
+    """A green plant beside its landmark: the vertical opening carves its core out between the leaves, an
+    upright part whose foot rests on the pot (so the ground prior finds it 0.56 m tall). Its outline is
+    the plant's taper, not a landmark's columns: the split's extent test rejects it, the landmark stays."""
+    from naoslam.vision import LandmarkRecognizer, RecognizerConfig
+
+    with RealSceneRenderer() as r:
+        s = r.render(real_scene_spec(seed, index))
+    assert "green-clutter" in s.tags
+    loose = LandmarkRecognizer(config=RecognizerConfig(split_part_extent=1.0))
+    strict = LandmarkRecognizer()
+    ev_loose, ev = evaluate(loose, [s]), evaluate(strict, [s])
+    assert ev_loose.fp == 1 and ev.fp == 0
+    assert ev.tp == ev_loose.tp == 1
+    (core,) = [d for d in loose.detect(s.image) if d.is_landmark and not any(
+        t.bbox[0] <= d.centroid_px[0] <= t.bbox[0] + t.bbox[2] for t in s.truths)]
+    assert core.shape.extent < 1.15 * strict.profile.min_extent
+    # No part of the plant is the landmark, so the split does not stand: the plant is one rejected region.
+    x, y, w, h = core.bbox
+    (plant,) = [d for d in strict.detect(s.image) if d.bbox[0] <= x and d.bbox[1] <= y + 2
+                and x + w <= d.bbox[0] + d.bbox[2] and y + h <= d.bbox[1] + d.bbox[3] and d.area_px > 2 * core.area_px]
+    assert not plant.is_landmark and plant.verdict.is_shape
+
+
 class _SeesGreenEverywhere:
     """A recogniser that calls the image's centre a landmark, whatever is there."""
 

@@ -123,6 +123,14 @@ class RecognizerConfig:
     split_part_elongation : float
         ... and clearly upright: ``nu02/nu20`` at least this times the
         profile's ``min_elongation``.
+    split_part_extent : float
+        ... and clearly rectangular: its extent at least this times the
+        profile's ``min_extent``. The opening frees a landmark's own columns,
+        a near rectangle (extent 0.73–1.0, median 0.96, over the 201 parts
+        accepted on eleven labelled sets); a part whose outline the opening
+        carved along a tapering blob (the core of a green plant, leaves on
+        both sides) has 0.60–0.68 against the profile's whole-candidate 0.6
+        (which allows a blurred or foreshortened landmark seen whole).
     ground_prior : bool
         Test each candidate against the floor seen from the camera's pose
         (:func:`naoslam.vision.ground.ground_verdict`): its foot on the floor,
@@ -204,6 +212,7 @@ class RecognizerConfig:
     split_min_height: float = 0.85
     split_max_width: float = 0.75
     split_part_elongation: float = 2.0
+    split_part_extent: float = 1.15
     ground_prior: bool = True
     floor_model: bool = True
     min_camera_height_m: float = 0.15
@@ -252,6 +261,8 @@ class RecognizerConfig:
             object.__setattr__(self, k, check_number(k, getattr(self, k), 0.0, 1.0))
         object.__setattr__(self, "split_part_elongation",
                            check_number("split_part_elongation", self.split_part_elongation, 1.0, 1e6))
+        object.__setattr__(self, "split_part_extent",
+                           check_number("split_part_extent", self.split_part_extent, 1.0, 1e6))
         object.__setattr__(self, "min_camera_height_m",
                            check_number("min_camera_height_m", self.min_camera_height_m, 0.0, 10.0))
         object.__setattr__(self, "horizon_margin_rad",

@@ -218,7 +218,7 @@ class LandmarkRecognizer:
                         why = part_robustness(p, pd, d, w, h, frame.profile, self.config, margin, edge_px,
                                               self._ground(frame, pd))
             # A part that passes its own tests is the landmark only if it passes the split's too.
-            pdets = [(p, pd if not pd.is_landmark or part_accepted(pd.bbox, pd.shape.elongation, d.bbox,
+            pdets = [(p, pd if not pd.is_landmark or part_accepted(pd.bbox, pd.shape, d.bbox,
                                                                     frame.profile, self.config)
                       else replace(pd, verdict=Verdict.SPLIT_PART, reason=f"a part of a region split at {d.bbox}"))
                      for p, pd in pdets]

@@ -15,7 +15,7 @@ import numpy as np
 
 from .config import RecognizerConfig
 from .detection import Verdict, shape_verdict
-from .features import shape_features
+from .features import ShapeFeatures, shape_features
 from .profile import LandmarkProfile
 
 __all__ = ["region_mask", "split_vertical", "vertical_parts", "vertical_opening", "opening_parts", "part_tests",
@@ -84,7 +84,7 @@ def opening_parts(opened: np.ndarray, bbox) -> list[np.ndarray]:
     return list(parts)
 
 
-def part_tests(part_bbox, elongation: float, region_bbox, p: LandmarkProfile,
+def part_tests(part_bbox, shape: ShapeFeatures, region_bbox, p: LandmarkProfile,
                cfg: RecognizerConfig) -> dict[str, tuple[float, float, bool]]:
     """The split's own tests of one part: ``{name: (quantity, limit, lower)}``.
 
@@ -93,20 +93,26 @@ def part_tests(part_bbox, elongation: float, region_bbox, p: LandmarkProfile,
     are the remains of the lying or round objects it merged with. A part nearly
     as wide as the region is no separate object but the core of a round one
     (``split_max_width``); a part must also be clearly upright
-    (``split_part_elongation`` times the profile's ``min_elongation``).
+    (``split_part_elongation`` times the profile's ``min_elongation``) and
+    clearly rectangular (``split_part_extent`` times its ``min_extent``): the
+    opening keeps a landmark's columns whole, a near rectangle, where the core
+    of one tapering object (a plant between its leaves) keeps the outline the
+    opening carved. `shape` is the part's :class:`~naoslam.vision.features.ShapeFeatures`.
     """
     (_, _, pw, ph), (_, _, rw, rh) = part_bbox, region_bbox
     return {"part height": (ph / rh, cfg.split_min_height, True),
             "part width": (pw / rw, cfg.split_max_width, False),
-            "part nu02/nu20": (elongation, cfg.split_part_elongation * p.min_elongation, True)}
+            "part nu02/nu20": (shape.elongation, cfg.split_part_elongation * p.min_elongation, True),
+            "part extent": (shape.extent, cfg.split_part_extent * p.min_extent, True)}
 
 
-def part_accepted(part_bbox, elongation: float, region_bbox, p: LandmarkProfile, cfg: RecognizerConfig) -> bool:
+def part_accepted(part_bbox, shape: ShapeFeatures, region_bbox, p: LandmarkProfile, cfg: RecognizerConfig) -> bool:
     """Whether a part passing the landmark's own tests also passes the split's (:func:`part_tests`)."""
     (_, _, pw, ph), (_, _, rw, rh) = part_bbox, region_bbox
     # The same limits as part_tests, compared as products (no division at a limit).
     return (ph >= cfg.split_min_height * rh and pw <= cfg.split_max_width * rw
-            and elongation >= cfg.split_part_elongation * p.min_elongation)
+            and shape.elongation >= cfg.split_part_elongation * p.min_elongation
+            and shape.extent >= cfg.split_part_extent * p.min_extent)
 
 
 def landmark_shaped(parts, region_bbox, p: LandmarkProfile, cfg: RecognizerConfig, min_area: float,
@@ -119,7 +125,7 @@ def landmark_shaped(parts, region_bbox, p: LandmarkProfile, cfg: RecognizerConfi
             continue
         shape = shape_features(c, m)
         if (shape_verdict(shape, m["m00"] / (w * h), p)[0] is Verdict.LANDMARK
-                and part_accepted(cv2.boundingRect(c), shape.elongation, region_bbox, p, cfg)):
+                and part_accepted(cv2.boundingRect(c), shape, region_bbox, p, cfg)):
             out += 1
     return out
 
