@@ -406,8 +406,10 @@ def _wait_mapped(pid: int, library: str, timeout_s: float = 60.0) -> None:
 def test_ctrl_c_early_in_run_is_one_line_and_a_summary(tmp_path, stage):
     out = tmp_path / "o"
     env = dict(os.environ, PYTHONPATH=str(REPO))
+    # SIGINT's default disposition, as a terminal gives it (a background caller's child inherits it ignored).
     p = subprocess.Popen([sys.executable, "-m", "naoslam", "run", "--quiet", "--out", str(out)],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path)
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     _wait_mapped(p.pid, stage)
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=60)

@@ -715,8 +715,10 @@ def test_ctrl_c_leaves_a_sweep_that_resume_finishes(local_sweep, tmp_path):
     out = tmp_path / "out"
     args = [sys.executable, "-m", "naoslam", "sweep", "--runs", str(SEEDS), "--controllers", ",".join(CONTROLLERS),
             "--workers", "2"]
+    # A terminal's child takes Ctrl-C; one started in the background (nohup, `cmd &` in a script) inherits
+    # SIGINT ignored, and so would this sweep: the default disposition, as a terminal gives it.
     proc = subprocess.Popen([*args, "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     journal = out / "runs.jsonl"
     t0 = time.monotonic()
     while time.monotonic() - t0 < 300 and proc.poll() is None:
