@@ -622,7 +622,8 @@ def test_parts_rejected_holds_for_every_part_of_the_box():
     for _ in range(400):
         cam = _posed(rng.uniform(-0.1, 0.6), rng.uniform(-0.12, 0.12), rng.uniform(0.3, 0.6))
         x, y = int(rng.integers(0, 600)), int(rng.integers(1, 440))
-        bw, bh = int(rng.integers(4, 640 - x)), int(rng.integers(4, 478 - y))
+        # Boxes and parts reach the frame's bottom too (no foot to range: their tops decide).
+        bw, bh = int(rng.integers(4, 640 - x)), int(rng.integers(4, 481 - y))
         if not parts_rejected(cam, (x, y, bw, bh), cam.camera_pose.z, prof, cfg):
             continue
         said += 1
@@ -637,6 +638,19 @@ def test_parts_rejected_holds_for_every_part_of_the_box():
     assert said > 50  # the test saw enough rejections to mean something
 
 
+def test_ground_verdict_of_a_box_cut_by_the_frames_bottom():
+    from naoslam.vision.ground import ground_verdict
+
+    cam, prof, cfg = _posed(0.0), default_profile(), RecognizerConfig()
+    v, why = ground_verdict(cam, (600, 400, 40, 80), 620.0, 0.07, 0.5, prof, cfg)  # a ball's sliver in the corner
+    assert v is Verdict.TOO_LOW and "below the frame" in why
+    assert ground_verdict(cam, (300, 150, 40, 330), 320.0, 0.07, 0.5, prof, cfg)[0] is Verdict.LANDMARK
+    assert ground_verdict(cam, (300, 0, 40, 480), 320.0, 0.07, 0.5, prof, cfg)[0] is Verdict.LANDMARK  # no top
+    assert ground_verdict(cam, (600, 400, 40, 80), 620.0, 0.07, 0.6, prof, cfg)[0] is Verdict.LANDMARK
+    # The top probed 170 px up (a rim offset far beyond any real one) crosses the horizon: the verdict follows.
+    assert ground_verdict(cam, (600, 400, 40, 80), 620.0, 0.07, 0.5, prof, cfg, dy_top=-170.0)[0] is Verdict.LANDMARK
+
+
 def test_parts_rejected_cases():
     from naoslam.vision.ground import parts_rejected
 
@@ -646,6 +660,13 @@ def test_parts_rejected_cases():
     assert parts_rejected(cam, (300, 300, 40, 30), z, prof, cfg)         # a low box: top 60 px below it
     assert not parts_rejected(cam, (300, 150, 40, 250), z, prof, cfg)    # a landmark standing on the floor
     assert not parts_rejected(cam, (300, 200, 40, 42), z, prof, cfg)     # foot at the horizon: may be hidden
-    assert not parts_rejected(cam, (300, 300, 40, 179), z, prof, cfg)    # foot below the frame: no range
+    # Foot below the frame: no range, but a top 60 px below the horizon is below the 0.5 m camera, under
+    # the landmark's least 0.54 m (a ball at the frame's bottom); a top above the horizon may be a landmark's,
+    # and so may any top when the camera itself is as high as a landmark's least height.
+    assert parts_rejected(cam, (300, 300, 40, 180), z, prof, cfg)
+    assert not parts_rejected(cam, (300, 150, 40, 330), z, prof, cfg)
+    assert not parts_rejected(cam, (300, 236, 40, 244), z, prof, cfg)    # top within the hidden-foot band
+    high = _posed(0.0, z=0.6)
+    assert not parts_rejected(high, (300, 300, 40, 180), 0.6, prof, cfg)
     tall = replace(prof, height_m=0.2)
     assert not parts_rejected(cam, (300, 300, 40, 30), z, tall, cfg)     # as tall as a 0.2 m landmark may be

@@ -26,8 +26,15 @@ ray through its top then meets the vertical above that point at height
 
 An occluder in front of the foot moves the box's bottom up, so ρ and the
 height come out too large: the height test has no upper limit and the width
-test is skipped then. A box cut by the frame's bottom (the foot unseen) is not
-tested; one cut by the top is not tested for its height. Cost: three
+test is skipped then. A box cut by the frame's bottom (the foot unseen) has
+no range; its top alone still tells when it is clearly below the horizon
+(beyond the band in which a foot may hide in the floor's colour): a point
+below the horizon is lower than the camera, whatever its range, so the
+object is no taller than the camera's height, and when that height is under
+the landmark's least (``min_height_ratio · height_m``; a NAO's top camera,
+about 0.46 m, against 0.54 m) it is :attr:`Verdict.TOO_LOW` (a ball or a
+box seen at the frame's bottom corner); otherwise it is not tested. One cut
+by the top is not tested for its height. Cost: three
 ``pixel_ray_robot`` rays per candidate (microseconds).
 
 **Floor colour model** (:func:`floor_exclusion`). The floor seen at the
@@ -158,6 +165,12 @@ def foot_in_floor(exclude: np.ndarray | None, bbox, rows: int = 3) -> bool:
     return strip.size > 0 and np.count_nonzero(strip) >= 0.5 * strip.size
 
 
+def _hidden_foot_band(cam: CameraImage, cfg: RecognizerConfig) -> float:
+    """The band [rad] about the horizon in which a foot may be hidden in the floor's colour
+    (``horizon_margin_rad`` plus ``hidden_foot_px`` rows): a row beyond it is clearly below or above it."""
+    return cfg.horizon_margin_rad + math.atan(cfg.hidden_foot_px / cam.fy)
+
+
 def ground_verdict(cam: CameraImage, bbox, u: float, angular_width_rad: float, z_c: float, p: LandmarkProfile,
                    cfg: RecognizerConfig, dy_top: float = 0.0, dy_foot: float = 0.0,
                    foot_hidden: bool = False, ray=None) -> tuple[Verdict, str]:
@@ -172,9 +185,19 @@ def ground_verdict(cam: CameraImage, bbox, u: float, angular_width_rad: float, z
     h = cam.bgr.shape[0]
     x, y, bw, bh = bbox
     if y + bh >= h - 1:
-        return Verdict.LANDMARK, ""  # the foot is below the frame: no range from it
+        # The foot is below the frame: no range from it. A top clearly below the horizon is below the
+        # camera whatever the range: no taller than the camera, which may be under the landmark's least.
+        if p.height_m is None or y <= 0 or z_c >= p.min_height_ratio * p.height_m:
+            return Verdict.LANDMARK, ""
+        top = (cam.pixel_ray_robot if ray is None else ray)(u, y + dy_top)
+        top_depression = math.asin(max(-1.0, min(1.0, -top[2])))
+        if top_depression <= _hidden_foot_band(cam, cfg):
+            return Verdict.LANDMARK, ""
+        return Verdict.TOO_LOW, (f"its top is {math.degrees(top_depression):.1f}° below the horizon, its foot "
+                                 f"below the frame: under the camera's {z_c:.2f} m, below "
+                                 f"{p.min_height_ratio:.2f} × {p.height_m:.2f} m")
     depression, rho, height = ground_figures(cam, bbox, u, z_c, dy_top, dy_foot, ray)
-    if foot_hidden and abs(depression) <= cfg.horizon_margin_rad + math.atan(cfg.hidden_foot_px / cam.fy):
+    if foot_hidden and abs(depression) <= _hidden_foot_band(cam, cfg):
         return Verdict.LANDMARK, ""
     if depression <= cfg.horizon_margin_rad:
         return Verdict.FLOATING, (f"its foot is {math.degrees(depression):.1f}° below the horizon, not "
@@ -220,7 +243,10 @@ def parts_rejected(cam: CameraImage, bbox, z_c: float, p: LandmarkProfile, cfg: 
     * the top (its highest point) clearly below that band, and the tallest a
       part could be (the lowest foot's range, so the shortest, with the
       highest top: below the horizon both make it taller) still under the
-      landmark's least height: every part is ``TOO_LOW``.
+      landmark's least height: every part is ``TOO_LOW``;
+    * the foot possibly below the frame and the top clearly below that band,
+      with the camera itself under the landmark's least height: every part
+      is below the camera, so ``TOO_LOW``.
 
     A candidate rejected so cannot be a landmark however its shape tests fall,
     nor can any region the full-resolution mask splits it into.
@@ -230,12 +256,16 @@ def parts_rejected(cam: CameraImage, bbox, z_c: float, p: LandmarkProfile, cfg: 
     offsets passes a memoised one).
     """
     x, y, bw, bh = bbox
-    if y + bh + dy_foot >= cam.bgr.shape[0] - 1:
-        return False  # the foot may be below the frame: no range from it
-    band = cfg.horizon_margin_rad + math.atan(cfg.hidden_foot_px / cam.fy)
+    band = _hidden_foot_band(cam, cfg)
     if depressions is None:
         ray = cam.pixel_ray_robot if ray is None else ray
         depressions = functools.partial(row_depressions, ray, extreme_columns(cam, bbox))
+    if y + bh + dy_foot >= cam.bgr.shape[0] - 1:
+        # The foot may be below the frame: no range from it. Every part's top is no higher than the box's;
+        # clearly below the horizon it is below the camera, too low for a landmark when the camera is.
+        if p.height_m is None or y + dy_top <= 0 or z_c >= p.min_height_ratio * p.height_m:
+            return False
+        return min(depressions(y + dy_top)) > band
     foot = depressions(y + bh + dy_foot)
     if max(foot) < -band:
         return True
