@@ -30,12 +30,11 @@ reference.
 """
 from __future__ import annotations
 
-import time
-
-from bench import Row
 import statistics
+import time
 from dataclasses import replace
 
+from bench import Row
 from bench.bench_vision import evaluate, frame_times, one_opencv_thread, time_per_frame
 from bench.bench_vision_emulator import DetectOnce, score_rows
 

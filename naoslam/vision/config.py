@@ -128,10 +128,11 @@ class RecognizerConfig:
         profile's ``min_extent``. The opening frees a landmark's own columns,
         a near rectangle (extent 0.73–1.0, median 0.96, over the 175 parts
         accepted on required landmarks of eleven labelled sets; two of the
-        25 on not-required ones, hidden or at a border, had 0.61 and 0.67); a part whose outline the opening
-        carved along a tapering blob (the core of a green plant, leaves on
-        both sides) has 0.60–0.68 against the profile's whole-candidate 0.6
-        (which allows a blurred or foreshortened landmark seen whole).
+        25 on not-required ones, hidden or at a border, had 0.61 and 0.67);
+        a part whose outline the opening carved along a tapering blob (the
+        core of a green plant, leaves on both sides) has 0.60–0.68 against
+        the profile's whole-candidate 0.6 (which allows a blurred or
+        foreshortened landmark seen whole).
     ground_prior : bool
         Test each candidate against the floor seen from the camera's pose
         (:func:`naoslam.vision.ground.ground_verdict`): its foot on the floor,

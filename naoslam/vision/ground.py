@@ -165,6 +165,12 @@ def foot_in_floor(exclude: np.ndarray | None, bbox, rows: int = 3) -> bool:
     return strip.size > 0 and np.count_nonzero(strip) >= 0.5 * strip.size
 
 
+def _camera_too_low(p: LandmarkProfile, z_c: float) -> bool:
+    """Whether anything below the camera (at height `z_c` [m]) is under the profile's least landmark height:
+    a top below the horizon is then too low whatever its range (False without a ``height_m``)."""
+    return p.height_m is not None and z_c < p.min_height_ratio * p.height_m
+
+
 def _hidden_foot_band(cam: CameraImage, cfg: RecognizerConfig) -> float:
     """The band [rad] about the horizon in which a foot may be hidden in the floor's colour
     (``horizon_margin_rad`` plus ``hidden_foot_px`` rows): a row beyond it is clearly below or above it."""
@@ -187,10 +193,9 @@ def ground_verdict(cam: CameraImage, bbox, u: float, angular_width_rad: float, z
     if y + bh >= h - 1:
         # The foot is below the frame: no range from it. A top clearly below the horizon is below the
         # camera whatever the range: no taller than the camera, which may be under the landmark's least.
-        if p.height_m is None or y <= 0 or z_c >= p.min_height_ratio * p.height_m:
+        if y <= 0 or not _camera_too_low(p, z_c):
             return Verdict.LANDMARK, ""
-        top = (cam.pixel_ray_robot if ray is None else ray)(u, y + dy_top)
-        top_depression = math.asin(max(-1.0, min(1.0, -top[2])))
+        (top_depression,) = row_depressions(cam.pixel_ray_robot if ray is None else ray, (u,), y + dy_top)
         if top_depression <= _hidden_foot_band(cam, cfg):
             return Verdict.LANDMARK, ""
         return Verdict.TOO_LOW, (f"its top is {math.degrees(top_depression):.1f}° below the horizon, its foot "
@@ -263,9 +268,7 @@ def parts_rejected(cam: CameraImage, bbox, z_c: float, p: LandmarkProfile, cfg: 
     if y + bh + dy_foot >= cam.bgr.shape[0] - 1:
         # The foot may be below the frame: no range from it. Every part's top is no higher than the box's;
         # clearly below the horizon it is below the camera, too low for a landmark when the camera is.
-        if p.height_m is None or y + dy_top <= 0 or z_c >= p.min_height_ratio * p.height_m:
-            return False
-        return min(depressions(y + dy_top)) > band
+        return y + dy_top > 0 and _camera_too_low(p, z_c) and min(depressions(y + dy_top)) > band
     foot = depressions(y + bh + dy_foot)
     if max(foot) < -band:
         return True

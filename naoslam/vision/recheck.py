@@ -266,8 +266,9 @@ def part_robustness(contour: np.ndarray, pd: Detection, region: Detection, w: in
     # A ratio of two extents moves by about δ/a + δ/b for a rim offset δ.
     rim = cfg.recheck_rim_px * edge_px
     (_, _, pw, ph), (_, _, rw, rh) = pd.bbox, region.bbox
+    area_based = margin(pd, m, cfg, edge_px)  # the part's moments and extent move with its rim as a region's do
     margins = {"part height": min(m, rim * (1.0 / ph + 1.0 / rh)), "part width": min(m, rim * (1.0 / pw + 1.0 / rw)),
-               "part nu02/nu20": margin(pd, m, cfg, edge_px), "part extent": margin(pd, m, cfg, edge_px)}
+               "part nu02/nu20": area_based, "part extent": area_based}
     bands = {k: band(q, lim, lower, margins[k])
              for k, (q, lim, lower) in part_tests(pd.bbox, pd.shape, region.bbox, p, cfg).items()}
     if any(v < 0 for v in bands.values()):
